@@ -1,0 +1,410 @@
+"""Closed-form model of the seed paper: probabilities, energies, times, optima.
+
+All functions take SI floats (rad, W, J, s). Equation numbers are those of
+Yang & Li, *Energy Consumption of GEO-to-ground Beaconless Link Acquisition
+Against Random Vibration with Coherent Detection* (the seed paper).
+
+The model assumes the pointing error is drawn afresh for every field and
+kappa >> d (so that the coverage-factor PDF of eq. 10 is 2). Expressions are
+written with ``expm1`` so that they stay finite and accurate for eta from 1e-8
+to several hundred.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import optimize
+
+from acqsim.channel import design_transmit_power, link_budget
+from acqsim.scenario import Scenario
+
+__all__ = [
+    "ModelPoint",
+    "dual_energy",
+    "eta_opt_dual",
+    "eta_opt_dual_fit",
+    "eta_opt_stare",
+    "eta_opt_stare_fit",
+    "model_point",
+    "optimize_numeric",
+    "predict",
+    "stare_energy",
+]
+
+
+# ------------------------------------------------------ single field ---
+
+
+def eta_of(fou: float, kappa: float) -> float:
+    """eta = U^2 / (2 kappa^2), eq. (19)."""
+    return fou**2 / (2.0 * kappa**2)
+
+
+def p_fou(eta: float) -> float:
+    """P_U = 1 - exp(-eta), eq. (9)."""
+    return -math.expm1(-eta)
+
+
+def p_snr(coverage: float) -> float:
+    """P_SNR = 2 tau, eq. (11)."""
+    return 2.0 * coverage
+
+
+def scan_scale(kappa: float, power: float, speed: float, pitch: float) -> float:
+    """C = 2 pi kappa^2 P_t / (v d): the mean single-field energy for an unbounded FOU (J)."""
+    return 2.0 * math.pi * kappa**2 * power / (speed * pitch)
+
+
+def energy_fou(fou: float, power: float, speed: float, pitch: float) -> float:
+    """E_U = pi U^2 P_t / (v d): energy to scan the whole FOU (J), after eq. (14)."""
+    return math.pi * fou**2 * power / (speed * pitch)
+
+
+def energy_single(eta: float, scale: float) -> float:
+    """E_S of eq. (14): C [1 - e^-eta (1 + eta)] (J)."""
+    # 1 - e^-eta (1+eta) = -expm1(-eta) - eta e^-eta, accurate for small eta
+    return scale * (-math.expm1(-eta) - eta * math.exp(-eta))
+
+
+# ------------------------------------------------------- multi field ---
+
+
+def stare_energy(eta: float, p_r: float, scale: float, e_a: float) -> float:
+    """Scan-stare multi-field energy E_M, eq. (19) (J).
+
+    E_M = C [eta (1 - P_R) / (P_U P_R) + 1] + E_a [(1 - P_R) + P_R e^-eta] / (P_U P_R),
+    the paper's form divided through by e^eta (exact, and finite for large eta).
+
+    ``scale`` is C = 2 pi kappa^2 P_t/(v d) (J), ``e_a`` the reset energy (J).
+    For the acquisition time pass C with P_t = 1 W and ``e_a`` = t_a.
+    """
+    pu = p_fou(eta)
+    return scale * (eta * (1.0 - p_r) / (pu * p_r) + 1.0) + e_a * (
+        (1.0 - p_r) + p_r * math.exp(-eta)
+    ) / (pu * p_r)
+
+
+def h_dual(eta: float, p_r: float) -> float:
+    """H(eta, P_R) of eq. (35) divided by e^{2 eta} (finite for large eta)."""
+    x = math.exp(-eta)
+    return (
+        p_r * (4.0 - 3.0 * p_r)
+        + 2.0 * eta * (1.0 - p_r) ** 2
+        - 4.0 * x * p_r * (1.0 - p_r)
+        - p_r**2 * x * x
+    )
+
+
+def dual_energy(eta: float, p_r: float, scale: float, e_a: float) -> float:
+    """Dual-scan multi-field energy E~_M, eq. (34) with H of eq. (35) (J).
+
+    Both terminals' energy: P~_t = 2 P_t, E~_a = 2 E_a. ``scale`` is the
+    single-terminal C = 2 pi kappa^2 P_t/(v d), so pi kappa^2 P~_t/(v d) = C.
+    Numerator and denominator of eq. (34) are divided by e^{2 eta}.
+    """
+    x = math.exp(-eta)
+    pu = -math.expm1(-eta)  # (e^eta - 1) e^-eta
+    ea2 = 2.0 * e_a
+    num = ea2 * ((1.0 - p_r) + p_r * x) ** 2 + scale * h_dual(eta, p_r)
+    den = pu * p_r * ((2.0 - p_r) + p_r * x)
+    return num / den
+
+
+def dual_p_success(p_s: float) -> float:
+    """P~_S = P_S (2 - P_S), after eq. (30)."""
+    return p_s * (2.0 - p_s)
+
+
+def dual_p_fou(eta: float, p_r: float) -> float:
+    """P~_U of eq. (32): (1 - e^-eta)(2 - P_R + P_R e^-eta)."""
+    return p_fou(eta) * (2.0 - p_r + p_r * math.exp(-eta))
+
+
+def dual_energy_single(eta: float, p_r: float, scale: float) -> float:
+    """E~_S of eq. (33) (J); ``scale`` as in :func:`dual_energy`."""
+    x = math.exp(-eta)
+    return scale * (
+        (4.0 - 3.0 * p_r) - 4.0 * x * (eta + 1.0) * (1.0 - p_r) - p_r * (2.0 * eta + 1.0) * x * x
+    )
+
+
+# ------------------------------------------------------------ optima ---
+
+
+def pitch_opt(omega: float, sigma: float, coverage: float) -> float:
+    """d_opt = sqrt(omega^2 + 4 sigma^2) / (2 tau), eq. (21) (rad)."""
+    return math.sqrt(omega**2 + 4.0 * sigma**2) / (2.0 * coverage)
+
+
+def ea_hat(
+    e_a: float, speed: float, omega: float, sigma: float, kappa: float, b: float, p_v: float
+) -> float:
+    """Normalised reset energy of eq. (25):
+    E^_a = v E_a / (sqrt(omega^2+4 sigma^2) 2 pi e^{1/2} kappa^2 B (1 - P_V)).
+    Infinite when P_V = 1 (the FOU optimum then runs to infinity)."""
+    w = math.sqrt(omega**2 + 4.0 * sigma**2)
+    den = w * 2.0 * math.pi * math.exp(0.5) * kappa**2 * b * (1.0 - p_v)
+    return math.inf if den == 0.0 else speed * e_a / den
+
+
+def eta_opt_stare(ea_h: float) -> float:
+    """Root of e^eta - eta - 1 - E^_a = 0, eq. (26), by bracketed root finding."""
+    if ea_h <= 0.0:
+        return 0.0
+    if not math.isfinite(ea_h):
+        return math.inf
+
+    def f(eta: float) -> float:
+        return math.expm1(eta) - eta - ea_h
+
+    hi = max(1.0, math.log1p(ea_h) + 2.0)
+    while f(hi) < 0.0:
+        hi *= 2.0
+    return float(optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
+
+
+def g_dual(eta: float, p_v: float, ea_h: float) -> float:
+    """G(eta, P_V, E^_a) of eq. (45)."""
+    e = math.exp(eta)
+    return e * e * (2.0 - p_v) - 2.0 * e * (eta - p_v * eta + ea_h + 1.0) + p_v
+
+
+def eta_opt_dual(ea_h: float, p_v: float) -> float:
+    """The unique root of G = 0, eq. (45), in (0, E^_a + 1]."""
+    if ea_h <= 0.0:
+        return 0.0
+    if not math.isfinite(ea_h):
+        return math.inf
+
+    def f(eta: float) -> float:
+        # G e^{-eta}, same root, no overflow
+        return (
+            math.exp(eta) * (2.0 - p_v) - 2.0 * (eta - p_v * eta + ea_h + 1.0) + p_v * math.exp(-eta)
+        )
+
+    hi = ea_h + 1.0
+    while f(hi) <= 0.0:
+        hi *= 2.0
+    return float(optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
+
+
+FIT_RANGE = (0.01, 10.0)
+
+
+def eta_opt_stare_fit(ea_h: float) -> float | None:
+    """The paper's piecewise quadratic fit of eta_opt, eq. (27); None outside [0.01, 10]."""
+    if not (FIT_RANGE[0] <= ea_h <= FIT_RANGE[1]):
+        return None
+    x = math.log(ea_h)
+    if ea_h < 0.1:
+        return 0.02785 * x * x + 0.3123 * x + 0.9870
+    if ea_h <= 1.0:
+        return 0.06049 * x * x + 0.4552 * x + 1.1454
+    return 0.07181 * x * x + 0.4713 * x + 1.1455
+
+
+def eta_opt_dual_fit(ea_h: float, p_v: float) -> float | None:
+    """The paper's piecewise fit of the dual-scan eta_opt, eq. (47); None outside range."""
+    if not (FIT_RANGE[0] <= ea_h <= FIT_RANGE[1]):
+        return None
+    x = math.log(ea_h)
+    p = p_v
+    if ea_h < 0.1:
+        return 0.0305 * x * x + 0.0115 * p * x + 0.002 * p * p + 0.3279 * x + 0.0487 * p + 1.01
+    if ea_h <= 1.0:
+        return 0.0701 * x * x + 0.0685 * p * x + 0.0318 * p * p + 0.4678 * x + 0.1261 * p + 1.147
+    return 0.0721 * x * x + 0.1384 * p * x + 0.1485 * p * p + 0.4602 * x + 0.0057 * p + 1.168
+
+
+# ------------------------------------------------------ model points ---
+
+
+@dataclass(frozen=True)
+class ModelPoint:
+    """The closed-form model at one parameter point (SI)."""
+
+    transmit_power_W: float
+    eta: float
+    p_u: float
+    p_snr: float
+    p_r: float
+    p_s: float
+    energy_scale_J: float
+    time_scale_s: float
+    e_fou_J: float
+    reset_energy_J: float
+    reset_time_s: float
+
+    @property
+    def stare_energy_J(self) -> float:
+        return stare_energy(self.eta, self.p_r, self.energy_scale_J, self.reset_energy_J)
+
+    @property
+    def stare_time_s(self) -> float:
+        return stare_energy(self.eta, self.p_r, self.time_scale_s, self.reset_time_s)
+
+    @property
+    def dual_energy_J(self) -> float:
+        return dual_energy(self.eta, self.p_r, self.energy_scale_J, self.reset_energy_J)
+
+    @property
+    def dual_time_s(self) -> float:
+        """Dual-scan time: E~_M with P_t -> 1 W, E_a -> t_a, halved (two terminals)."""
+        return 0.5 * dual_energy(self.eta, self.p_r, self.time_scale_s, self.reset_time_s)
+
+    @property
+    def dual_p_s(self) -> float:
+        return dual_p_success(self.p_s)
+
+
+def model_point(
+    scenario: Scenario,
+    *,
+    pitch: float | None = None,
+    coverage: float | None = None,
+    fou: float | None = None,
+    omega: float | None = None,
+    p_snr_value: float | None = None,
+    transmit_power: float | None = None,
+) -> ModelPoint:
+    """The closed-form model for ``scenario``, optionally at other (d, tau, U, omega).
+
+    ``p_snr_value`` replaces P_SNR = 2 tau (e.g. by a simulated P_SNR) while the
+    transmit power stays that of eq. (7) at tau (or ``transmit_power``).
+    """
+    d = scenario.pitch if pitch is None else pitch
+    tau = scenario.coverage if coverage is None else coverage
+    u = scenario.fou if fou is None else fou
+    om = scenario.divergence if omega is None else omega
+    if transmit_power is not None:
+        p_t = transmit_power
+    elif pitch is None and coverage is None and omega is None:
+        p_t = design_transmit_power(scenario)
+    else:
+        p_t = link_budget(scenario).transmit_power(om, scenario.vibration_std, d, tau)
+    eta = eta_of(u, scenario.kappa)
+    psnr = p_snr(tau) if p_snr_value is None else p_snr_value
+    p_r = scenario.field_detection_probability * psnr
+    pu = p_fou(eta)
+    return ModelPoint(
+        transmit_power_W=p_t,
+        eta=eta,
+        p_u=pu,
+        p_snr=psnr,
+        p_r=p_r,
+        p_s=pu * p_r,
+        energy_scale_J=scan_scale(scenario.kappa, p_t, scenario.speed, d),
+        time_scale_s=scan_scale(scenario.kappa, 1.0, scenario.speed, d),
+        e_fou_J=energy_fou(u, p_t, scenario.speed, d),
+        reset_energy_J=scenario.reset_energy_J,
+        reset_time_s=scenario.reset_duration_s,
+    )
+
+
+def optimum(scenario: Scenario) -> dict[str, Any]:
+    """The paper's analytic optimum: d_opt (21), tau = 1/2, omega = omega_limit, eta_opt."""
+    sigma = scenario.vibration_std
+    omega = scenario.divergence
+    d_opt = pitch_opt(omega, sigma, 0.5)
+    b = link_budget(scenario).B
+    p_v = scenario.field_detection_probability
+    eh = ea_hat(scenario.reset_energy_J, scenario.speed, omega, sigma, scenario.kappa, b, p_v)
+    out: dict[str, Any] = {
+        "spiral_pitch_urad": d_opt * 1e6,
+        "Ea_hat": eh,
+        "Ea_hat_in_fit_range": FIT_RANGE[0] <= eh <= FIT_RANGE[1],
+    }
+    for mode, exact, fit in (
+        ("scan_stare", eta_opt_stare(eh), eta_opt_stare_fit(eh)),
+        ("dual_scan", eta_opt_dual(eh, p_v), eta_opt_dual_fit(eh, p_v)),
+    ):
+        if math.isfinite(exact):
+            u_opt = scenario.kappa * math.sqrt(2.0 * exact)
+            pt = model_point(scenario, pitch=d_opt, coverage=0.5, fou=u_opt, omega=omega)
+            energy = pt.stare_energy_J if mode == "scan_stare" else pt.dual_energy_J
+        else:
+            u_opt = math.inf
+            energy = math.nan
+        entry: dict[str, Any] = {
+            "eta": exact,
+            "eta_fit": fit,
+            "fou_mrad": u_opt * 1e3,
+            "energy_J": energy,
+        }
+        if fit is not None and math.isfinite(exact):
+            entry["fou_fit_mrad"] = scenario.kappa * math.sqrt(2.0 * fit) * 1e3
+            entry["fou_fit_rel_error"] = math.sqrt(fit / exact) - 1.0
+        out[mode] = entry
+    return out
+
+
+def predict(scenario: Scenario) -> dict[str, Any]:
+    """Predictions for a scenario (the content of ``acqsim predict --json``), SI units."""
+    pt = model_point(scenario)
+    return {
+        "transmit_power_W": pt.transmit_power_W,
+        "P_U": pt.p_u,
+        "P_SNR": pt.p_snr,
+        "P_R": pt.p_r,
+        "P_S": pt.p_s,
+        "scan_stare": {"energy_J": pt.stare_energy_J, "time_s": pt.stare_time_s},
+        "dual_scan": {
+            "energy_J": pt.dual_energy_J,
+            "time_s": pt.dual_time_s,
+            "P_S": pt.dual_p_s,
+        },
+        "optimum": optimum(scenario),
+        "epsilon": scenario.epsilon,
+        "field_duration_s": math.pi * scenario.fou**2 / (scenario.speed * scenario.pitch),
+    }
+
+
+def mode_energy(scenario: Scenario, mode: str, pitch: float, coverage: float, fou: float) -> float:
+    """E_M (scan-stare) or E~_M (dual-scan) at (d, tau, U), omega and the rest fixed."""
+    pt = model_point(scenario, pitch=pitch, coverage=coverage, fou=fou)
+    return pt.stare_energy_J if mode == "scan-stare" else pt.dual_energy_J
+
+
+def optimize_numeric(scenario: Scenario) -> dict[str, Any]:
+    """Minimise E_M and E~_M over (d, tau, U) numerically (omega at its limit).
+
+    Bounds: d in [0.05, 20] x d_opt, tau in [0.01, 0.5], U in [0.05, 5] kappa.
+    L-BFGS-B on (log d, tau, log U) from several starts; returns both the numeric
+    and the paper's analytic optimum with their relative difference.
+    """
+    analytic = optimum(scenario)
+    d0 = analytic["spiral_pitch_urad"] * 1e-6
+    k = scenario.kappa
+    result: dict[str, Any] = {"analytic": analytic, "numeric": {}}
+    bounds = [(math.log(0.05 * d0), math.log(20 * d0)), (0.01, 0.5), (math.log(0.05 * k), math.log(5 * k))]
+    for mode, key in (("scan-stare", "scan_stare"), ("dual-scan", "dual_scan")):
+
+        def f(x: np.ndarray[Any, Any], mode: str = mode) -> float:
+            return math.log(mode_energy(scenario, mode, math.exp(x[0]), float(x[1]), math.exp(x[2])))
+
+        best: Any = None
+        for start in ((math.log(d0), 0.3, math.log(1.3 * k)), (math.log(2 * d0), 0.2, math.log(0.7 * k)),
+                      (math.log(0.5 * d0), 0.45, math.log(2.0 * k))):
+            res = optimize.minimize(f, np.array(start), method="L-BFGS-B", bounds=bounds,
+                                    options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 2000})
+            if best is None or res.fun < best.fun:
+                best = res
+        d_n, tau_n, u_n = math.exp(best.x[0]), float(best.x[1]), math.exp(best.x[2])
+        e_n = math.exp(best.fun)
+        e_a = analytic[key]["energy_J"]
+        u_a = analytic[key]["fou_mrad"] * 1e-3
+        result["numeric"][key] = {
+            "spiral_pitch_urad": d_n * 1e6,
+            "coverage_factor": tau_n,
+            "fou_mrad": u_n * 1e3,
+            "energy_J": e_n,
+            "energy_rel_diff": (e_n - e_a) / e_a if math.isfinite(e_a) else math.nan,
+            "pitch_rel_diff": (d_n - d0) / d0,
+            "coverage_diff": tau_n - 0.5,
+            "fou_rel_diff": (u_n - u_a) / u_a if math.isfinite(u_a) else math.nan,
+        }
+    return result
