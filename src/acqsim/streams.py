@@ -1,0 +1,205 @@
+"""Counter-based random streams: random access to noise by sample index.
+
+The detector samples only short stretches of an hours-long field, yet must see
+exactly the samples a full-field generation would give. Every random quantity
+is therefore an entry of an infinite sequence addressed by its index, drawn
+from a Philox counter-based generator (Salmon et al., "Parallel random
+numbers: as easy as 1, 2, 3", SC 2011) so that any stretch can be generated
+without generating what precedes it.
+
+Layout
+------
+A stream is a Philox-4x64 key (two 64-bit words, from :func:`stream_key`)
+and a block size ``S``. Entry ``i`` belongs to block ``b = i // S`` (floor
+division, so negative indices fall in negative blocks) at offset ``i - b S``.
+Block ``b`` is the first ``S`` draws of::
+
+    numpy.random.Generator(numpy.random.Philox(key=key, counter=[0, c, lane, b mod 2**64]))
+
+where ``c`` is the distribution code (0: standard normal, 1: standard gamma)
+and ``lane`` a sub-stream number (default 0). Counter word 0 is the one the
+generator advances while drawing a block; a block of at most ``2**32`` entries
+consumes far less than ``2**64`` counter values, so blocks never overlap and
+are independent. Negative blocks map to word 3 values ``2**64 + b``, distinct
+from every non-negative block as long as ``|b| < 2**63``: indices before the
+start of a field (filter history) are simply further entries of the same
+stream. Distinct distribution codes and lanes give independent sequences
+under the same key.
+
+A block is always drawn whole, so a value does not depend on how a range is
+sliced: ``normals(a, b)`` equals ``normals(lo, hi)[a - lo : b - lo]``
+bitwise for any ``lo <= a <= b <= hi``. NumPy's normal and gamma samplers
+use rejection (a variable number of raw words per value); drawing whole
+blocks from their own counter origin is what makes that safe.
+
+Cost: about 2 µs to position the generator plus ~10 ns a standard normal;
+with the default block size of 1024 the positioning is ~0.2 % of a block.
+
+A :class:`BlockStream` is not thread-safe (it reuses one bit generator and
+keeps the last block drawn); give each thread its own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["BlockStream", "stream_key"]
+
+_NORMAL = 0
+_GAMMA = 1
+_MAX_BLOCK = 2**32
+_WORD = 2**64
+
+
+def stream_key(seed: int, *path: int) -> NDArray[np.uint64]:
+    """Philox key of the stream at ``path`` under a master ``seed``.
+
+    Parameters
+    ----------
+    seed : int
+        Master seed of the run (non-negative).
+    *path : int
+        Non-negative integers naming the stream; the engine uses
+        ``(trial, field, terminal, kind)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Two ``uint64`` words, ``SeedSequence([seed, *path]).generate_state(2, uint64)``.
+        Different paths give statistically independent keys (the SeedSequence
+        hash), so no two streams of a run share numbers.
+
+    Raises
+    ------
+    ValueError
+        If ``seed`` or an element of ``path`` is negative.
+    """
+    words = (seed, *path)
+    if any(int(w) < 0 for w in words):
+        raise ValueError(f"stream_key: seed and path must be non-negative, got {words}")
+    state = np.random.SeedSequence([int(w) for w in words]).generate_state(2, np.uint64)
+    return np.asarray(state, dtype=np.uint64)
+
+
+class BlockStream:
+    """Infinite random sequences addressed by index, generated block by block.
+
+    Parameters
+    ----------
+    key : array_like of two uint64
+        Philox key, usually from :func:`stream_key`.
+    block_size : int, default 1024
+        Entries per block (1 to ``2**32``). Part of the stream's definition:
+        with another block size the same key gives the same first block and
+        different numbers after it, so a run must use one size throughout.
+    lane : int, default 0
+        Sub-stream number (0 to ``2**64 - 1``), counter word 2; see
+        :meth:`on_lane`.
+
+    Notes
+    -----
+    See the module docstring for the counter layout. Only the blocks that
+    cover a requested range are generated; the last block drawn is kept, so
+    consecutive overlapping requests do not redraw it.
+    """
+
+    def __init__(
+        self, key: NDArray[np.uint64] | tuple[int, int], block_size: int = 1024, lane: int = 0
+    ) -> None:
+        k = np.asarray(key, dtype=np.uint64)
+        if k.shape != (2,):
+            raise ValueError(f"BlockStream: key must be two uint64 words, got shape {k.shape}")
+        if not 1 <= int(block_size) <= _MAX_BLOCK:
+            raise ValueError(f"BlockStream: block_size must be in [1, 2**32], got {block_size}")
+        if not 0 <= int(lane) < _WORD:
+            raise ValueError(f"BlockStream: lane must be in [0, 2**64), got {lane}")
+        self.key: NDArray[np.uint64] = k.copy()
+        self.block_size = int(block_size)
+        self.lane = int(lane)
+        self._bitgen = np.random.Philox(key=self.key)
+        self._gen = np.random.Generator(self._bitgen)
+        self._last: tuple[int, float, int, NDArray[np.float64]] | None = None
+
+    def on_lane(self, lane: int) -> BlockStream:
+        """The same key and block size on another lane (an independent sequence)."""
+        return BlockStream(self.key, self.block_size, lane)
+
+    def __repr__(self) -> str:
+        return (
+            f"BlockStream(key={self.key.tolist()}, block_size={self.block_size}, lane={self.lane})"
+        )
+
+    def normals(self, start: int, stop: int) -> NDArray[np.float64]:
+        """Entries ``start .. stop-1`` of the standard-normal sequence.
+
+        Parameters
+        ----------
+        start, stop : int
+            Entry indices, any integers with ``start <= stop`` (negative
+            allowed).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``stop - start`` float64 values, N(0, 1), a fresh array.
+        """
+        return self._draw(_NORMAL, 0.0, start, stop)
+
+    def gammas(self, shape: float, start: int, stop: int) -> NDArray[np.float64]:
+        """Entries ``start .. stop-1`` of the standard Gamma(``shape``, 1) sequence.
+
+        Parameters
+        ----------
+        shape : float
+            Gamma shape (> 0). The sequence depends on it: one lane should
+            serve one shape (use :meth:`on_lane` for another).
+        start, stop : int
+            Entry indices, ``start <= stop`` (negative allowed).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``stop - start`` float64 values with mean ``shape``, a fresh array.
+        """
+        if not (np.isfinite(shape) and shape > 0.0):
+            raise ValueError(f"BlockStream.gammas: shape must be finite and > 0, got {shape}")
+        return self._draw(_GAMMA, float(shape), start, stop)
+
+    def _draw(self, code: int, shape: float, start: int, stop: int) -> NDArray[np.float64]:
+        start, stop = int(start), int(stop)
+        if stop < start:
+            raise ValueError(f"BlockStream: stop ({stop}) < start ({start})")
+        out = np.empty(stop - start, dtype=np.float64)
+        size = self.block_size
+        pos = start
+        while pos < stop:
+            b = pos // size
+            lo = pos - b * size
+            hi = min(size, stop - b * size)
+            out[pos - start : pos - start + hi - lo] = self._block(code, shape, b)[lo:hi]
+            pos += hi - lo
+        return out
+
+    def _block(self, code: int, shape: float, b: int) -> NDArray[np.float64]:
+        last = self._last
+        if last is not None and last[0] == code and last[1] == shape and last[2] == b:
+            return last[3]
+        # Equivalent to a fresh Philox(key=key, counter=...) but ~4x cheaper.
+        self._bitgen.state = {
+            "bit_generator": "Philox",
+            "state": {
+                "counter": np.array([0, code, self.lane, b % _WORD], dtype=np.uint64),
+                "key": self.key,
+            },
+            "buffer": np.zeros(4, dtype=np.uint64),
+            "buffer_pos": 4,
+            "has_uint32": 0,
+            "uinteger": 0,
+        }
+        if code == _NORMAL:
+            values = self._gen.standard_normal(self.block_size)
+        else:
+            values = self._gen.standard_gamma(shape, self.block_size)
+        self._last = (code, shape, b, values)
+        return values

@@ -1,0 +1,277 @@
+"""Platform jitter: variance, spectrum, exact random access, causality, Rice law (eq. 5)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+from scipy import signal
+
+from acqsim.streams import BlockStream, stream_key
+from acqsim.vibration import VibrationModel, from_psd_file, psd_std
+
+SIGMA = 10e-6  # rad, Table 1
+BAND = 100.0  # Hz, Table 1
+FS = 10_000.0  # Hz, Table 1
+N = 2_000_000  # 200 s of detector samples
+T = N / FS
+
+
+def streams(seed: int) -> tuple[BlockStream, BlockStream]:
+    return BlockStream(stream_key(seed, 0)), BlockStream(stream_key(seed, 1))
+
+
+def effective_samples(model: VibrationModel, n: int) -> float:
+    """Independent-sample equivalent of n samples for variance/correlation estimates.
+
+    Var(s^2) = 2 σ^4 Σ_k ρ(k)^2 / n for a Gaussian process, with ρ the
+    autocorrelation, here exact from the taps: ρ(k) = Σ_j h_j h_{j+k} / Σ_j h_j^2
+    (phase average of the upsampled process). For an ideal band-limited white
+    process this is 2 B T.
+    """
+    h = model.taps
+    rho = np.correlate(h, h, "full") / np.dot(h, h)
+    return n / float(np.sum(rho**2))
+
+
+@pytest.fixture(scope="module")
+def model() -> VibrationModel:
+    return VibrationModel(SIGMA, BAND, FS)
+
+
+@pytest.fixture(scope="module")
+def series(model: VibrationModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    return model.window(*streams(42), 0, N)
+
+
+def test_design_attributes(model: VibrationModel) -> None:
+    assert model.upsample == 25 and model.low_rate_Hz == 400.0
+    assert model.taps.size == 800 and model.history == 31
+    # Every polyphase branch carries variance exactly σ² (stationary variance);
+    # the unnormalised spread is what the module docstring reports.
+    branch = np.sum(model.taps.reshape(-1, model.upsample) ** 2, axis=0)
+    np.testing.assert_allclose(branch, SIGMA**2, rtol=1e-12)
+    assert model.branch_energy_spread < 1e-5
+
+
+def test_effective_samples_is_2BT(model: VibrationModel) -> None:
+    # The filter's exact N_eff agrees with 2 B T to within the transition band's share (~1 %).
+    assert effective_samples(model, N) == pytest.approx(2 * BAND * T, rel=0.03)
+
+
+def test_std_per_axis(model: VibrationModel, series: tuple[NDArray[np.float64], ...]) -> None:
+    # SE of the sample std: σ / sqrt(2 N_eff); N_eff ≈ 2BT = 40 000, so SE = 0.35 % of σ.
+    se = 1.0 / np.sqrt(2 * effective_samples(model, N))
+    for axis in series:
+        assert abs(axis.std() / SIGMA - 1.0) < 3 * se
+
+
+def test_axes_uncorrelated(model: VibrationModel, series: tuple[NDArray[np.float64], ...]) -> None:
+    # For independent processes SE(r) = 1/sqrt(N_eff) = 0.005.
+    x, y = series
+    r = np.corrcoef(x, y)[0, 1]
+    assert abs(r) < 3 / np.sqrt(effective_samples(model, N))
+    assert not np.array_equal(x, y)
+
+
+def test_welch_psd(series: tuple[NDArray[np.float64], ...]) -> None:
+    # Welch, Hann, 1 Hz bins, 399 half-overlapping segments: per-bin sd ≈ 0.3 dB.
+    # In band (0 < f <= 0.9 B): average deviation within ±0.5 dB (the design's exact
+    # response is +0.16 dB on average because σ² is exact and the transition holds a
+    # little less power than the brick wall; the average of 90 bins has sd < 0.05 dB),
+    # and every bin within ±2 dB (filter's worst 0.72 dB at 0.9 B plus 4 sd of noise).
+    # Out of band, chosen as f >= 1.5 B: every bin at least 20 dB below σ²/B (design -55 dB).
+    target = SIGMA**2 / BAND
+    for axis in series:
+        f, p = signal.welch(axis, fs=FS, nperseg=10_000)
+        band = (f > 0) & (f <= 0.9 * BAND)
+        dev_db = 10 * np.log10(p[band] / target)
+        assert abs(dev_db.mean()) < 0.5
+        assert np.all(np.abs(dev_db) < 2.0)
+        assert np.all(10 * np.log10(p[f >= 1.5 * BAND] / target) < -20.0)
+
+
+@pytest.mark.parametrize(
+    ("a", "b"),
+    [
+        (0, 1),
+        (0, 12_345),
+        (1, 2),  # inside the first low-rate sample
+        (24, 26),  # across a low-rate sample boundary (L = 25)
+        (399, 401),  # across a matrix chunk boundary (16 x 25 = 400)
+        (25_600, 25_601),  # start of the second stream block (1024 x 25)
+        (25_599, 51_300),  # across stream blocks
+        (777_777, 1_234_567),
+        (N - 1, N),
+    ],
+)
+def test_window_equals_slice_of_full_series_bitwise(
+    model: VibrationModel, series: tuple[NDArray[np.float64], ...], a: int, b: int
+) -> None:
+    x, y = model.window(*streams(42), a, b)
+    assert np.array_equal(x, series[0][a:b]) and np.array_equal(y, series[1][a:b])
+
+
+def test_random_windows_bitwise(
+    model: VibrationModel, series: tuple[NDArray[np.float64], ...]
+) -> None:
+    rng = np.random.default_rng(3)
+    sx, sy = streams(42)  # one pair reused, as the engine does along a field
+    for _ in range(100):
+        a = int(rng.integers(0, N - 1))
+        b = int(rng.integers(a + 1, min(N, a + 40_000) + 1))
+        x, y = model.window(sx, sy, a, b)
+        assert np.array_equal(x, series[0][a:b]) and np.array_equal(y, series[1][a:b])
+
+
+class ArrayStream(BlockStream):
+    """A stream whose normal entries are a given array (entry k = values[k + offset])."""
+
+    def __init__(self, values: NDArray[np.float64], offset: int) -> None:
+        super().__init__(stream_key(0))
+        self.values, self.offset = values, offset
+
+    def normals(self, start: int, stop: int) -> NDArray[np.float64]:
+        return self.values[start + self.offset : stop + self.offset].copy()
+
+
+def test_causal_dependence_on_low_rate_history(model: VibrationModel) -> None:
+    # Sample n depends on w[q - M + 1 .. q], q = floor(n / L), and on nothing else.
+    big_l, hist = model.upsample, model.history
+    offset = 2 * hist
+    base = np.random.default_rng(9).standard_normal(20_000)
+    n = 5_000 * big_l + 7
+    q = n // big_l
+
+    def sample(values: NDArray[np.float64]) -> float:
+        x, _ = model.window(ArrayStream(values, offset), ArrayStream(values, offset), n, n + 1)
+        return float(x[0])
+
+    ref = sample(base)
+    for k, changes in [(q + 1, False), (q - hist - 1, False), (q, True), (q - hist, True)]:
+        bumped = base.copy()
+        bumped[k + offset] += 1.0
+        assert (sample(bumped) != ref) is changes, k
+    # The first samples of a field use history at negative low-rate indices.
+    bumped = base.copy()
+    bumped[-1 + offset] += 1.0
+    x0, _ = model.window(ArrayStream(bumped, offset), ArrayStream(base, offset), 0, 1)
+    x1, _ = model.window(ArrayStream(base, offset), ArrayStream(base, offset), 0, 1)
+    assert x0[0] != x1[0]
+
+
+@pytest.mark.parametrize("offset_urad", [0.0, 15.0, 30.0])
+def test_rice_law_eq5(series: tuple[NDArray[np.float64], ...], offset_urad: float) -> None:
+    # E[exp(-2φ²/ω²)/ω²] with φ = |ν + jitter| equals exp(-2ν²/(ω²+4σ²))/(ω²+4σ²)
+    # (eq. 5 of the seed paper). SE from 100 batch means of 2 s each: a batch is
+    # 400 correlation times of the jitter, so the batch means are independent and
+    # their spread gives the SE with the effective sample count of this nonlinear
+    # functional (0.2-0.8 % of the value here).
+    omega, nu = 25e-6, offset_urad * 1e-6
+    x, y = series
+    g = np.exp(-2 * ((nu + x) ** 2 + y**2) / omega**2) / omega**2
+    batches = g.reshape(100, -1).mean(axis=1)
+    se = batches.std(ddof=1) / np.sqrt(batches.size)
+    w2 = omega**2 + 4 * SIGMA**2
+    theory = np.exp(-2 * nu**2 / w2) / w2
+    assert abs(g.mean() - theory) < 3 * se
+
+
+def test_zero_std_gives_zeros() -> None:
+    x, y = VibrationModel(0.0, BAND).window(*streams(1), 100, 200)
+    assert x.shape == (100,) and not np.any(x) and not np.any(y)
+
+
+def test_user_psd_std() -> None:
+    # 1/f² above a 5 Hz knee, cut at B: σ must still be the requested one. Low-frequency
+    # content makes N_eff small (≈ 8 500 over 200 s), so SE = 0.77 % of σ.
+    f = np.linspace(0.0, BAND, 201)
+    psd = 1.0 / np.maximum(f, 5.0) ** 2
+    m = VibrationModel(SIGMA, BAND, FS, psd=(f, psd))
+    x, y = m.window(*streams(8), 0, N)
+    se = 1.0 / np.sqrt(2 * effective_samples(m, N))
+    assert abs(x.std() / SIGMA - 1.0) < 3 * se
+    assert abs(y.std() / SIGMA - 1.0) < 3 * se
+
+
+def test_user_psd_shape() -> None:
+    # 1/f² above a 10 Hz knee with 128 taps a branch (resolution f_l/M ≈ 3 Hz): the
+    # Welch PSD averaged over 10 Hz bands follows the target shape, normalised to σ²,
+    # within ±0.5 dB. The exact filter response is within 0.11 dB in these bands
+    # (largest next to the knee); the band averages scatter by sd ≤ 0.13 dB (measured
+    # over 12 seeds), so the bound is ≥ 3 sd. A flat spectrum would be off by +6 dB
+    # at 20 Hz and -6 dB at 80 Hz.
+    f = np.linspace(0.0, BAND, 201)
+    psd = 1.0 / np.maximum(f, 10.0) ** 2
+    m = VibrationModel(1.0, BAND, FS, psd=(f, psd), taps_per_phase=128)
+    x, _ = m.window(*streams(11), 0, N)
+    fw, p = signal.welch(x, fs=FS, nperseg=10_000)
+    target = np.interp(fw, f, psd)
+    target /= np.trapezoid(np.where(fw <= BAND, target, 0.0), fw)
+    for lo in (15.0, 35.0, 55.0, 75.0):
+        sel = (fw >= lo) & (fw < lo + 10.0)
+        assert abs(10 * np.log10(p[sel].mean() / target[sel].mean())) < 0.5, lo
+
+
+def test_psd_std_helper() -> None:
+    assert psd_std([0.0, 50.0, 200.0], [4e-12, 4e-12, 4e-12], 100.0) == pytest.approx(2e-5)
+
+
+def test_psd_file_good(tmp_path: Path) -> None:
+    p = tmp_path / "psd.csv"
+    p.write_text("frequency_Hz,psd_rad2_per_Hz\n0,1e-12\n\n50,2e-12\n100,0\n")
+    f, s = from_psd_file(p)
+    np.testing.assert_array_equal(f, [0.0, 50.0, 100.0])
+    np.testing.assert_array_equal(s, [1e-12, 2e-12, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("body", "row", "what"),
+    [
+        ("0,1e-12\n10,abc\n", 3, "not a number"),
+        ("0,1e-12\n10,-1e-12\n", 3, "negative"),
+        ("0,1e-12\n10,nan\n", 3, "non-finite"),
+        ("0,1e-12\ninf,1e-12\n", 3, "non-finite"),
+        ("0,1e-12\n10,1e-12\n10,1e-12\n", 4, "not above"),
+        ("0,1e-12\n10,1e-12\n5,1e-12\n", 4, "not above"),
+        ("0,1e-12,3\n", 2, "2 columns"),
+    ],
+)
+def test_psd_file_bad_rows(tmp_path: Path, body: str, row: int, what: str) -> None:
+    p = tmp_path / "bad.csv"
+    p.write_text("frequency_Hz,psd_rad2_per_Hz\n" + body)
+    with pytest.raises(ValueError, match=f"row {row}: .*{what}") as err:
+        from_psd_file(p)
+    assert str(p) in str(err.value)
+
+
+def test_psd_file_bad_header(tmp_path: Path) -> None:
+    p = tmp_path / "bad.csv"
+    p.write_text("f,S\n0,1\n10,1\n")
+    with pytest.raises(ValueError, match="row 1: header"):
+        from_psd_file(p)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"std_rad": -1e-6, "bandwidth_Hz": BAND},
+        {"std_rad": SIGMA, "bandwidth_Hz": 0.0},
+        {"std_rad": SIGMA, "bandwidth_Hz": 3000.0},  # above f_s / low_rate_factor
+        {"std_rad": SIGMA, "bandwidth_Hz": BAND, "low_rate_factor": 2.0},
+        {"std_rad": SIGMA, "bandwidth_Hz": BAND, "psd": ([0.0, 10.0], [1.0, -1.0])},
+        {"std_rad": SIGMA, "bandwidth_Hz": BAND, "psd": ([0.0, 10.0], [0.0, 0.0])},
+    ],
+)
+def test_invalid_parameters(kwargs: dict[str, object]) -> None:
+    with pytest.raises(ValueError):
+        VibrationModel(**kwargs)  # type: ignore[arg-type]
+
+
+def test_window_arguments(model: VibrationModel) -> None:
+    with pytest.raises(ValueError):
+        model.window(*streams(1), -1, 10)
+    x, _ = model.window(*streams(1), 10, 10)
+    assert x.shape == (0,)
