@@ -12,4 +12,15 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
-__all__ = ["__version__"]
+from acqsim.scenario import Scenario, ScenarioError, load_scenario  # noqa: E402
+from acqsim.theory import predict  # noqa: E402
+
+
+def run(*args: object, **kwargs: object) -> object:
+    """Simulate a scenario; see :func:`acqsim.runner.run`."""
+    from acqsim.runner import run as _run
+
+    return _run(*args, **kwargs)  # type: ignore[arg-type]
+
+
+__all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", "predict", "run"]
