@@ -95,6 +95,10 @@ class LinkBudget:
         peak = self.losses * self.aperture_m**2 / (2.0 * self.distance_m**2 * omega**2)
         return np.asarray(peak * np.exp(-2.0 * phi**2 / omega**2))
 
+    def gain_sq(self, phi2: NDArray[np.float64], omega: float) -> NDArray[np.float64]:
+        """h_t of eq. (4) from the squared pointing deviation phi^2 (rad^2), no sqrt."""
+        return np.asarray(self.peak_gain(omega) * np.exp(phi2 * (-2.0 / omega**2)))
+
     def peak_gain(self, omega: float) -> float:
         """h_t(0) (-)."""
         return self.losses * self.aperture_m**2 / (2.0 * self.distance_m**2 * omega**2)

@@ -69,13 +69,17 @@ def _fmt(x: Any, digits: int = 4) -> str:
 
 
 def _table(title: str, rows: Sequence[tuple[str, ...]]) -> str:
+    """A plain-text table; a first row whose first cell is empty is the header."""
     from rich.console import Console
     from rich.table import Table
 
     table = Table(title=title)
     width = max(len(r) for r in rows)
-    for i in range(width):
-        table.add_column("" if i else "quantity", justify="left" if i == 0 else "right")
+    header: tuple[str, ...] = ("quantity",) + ("",) * (width - 1)
+    if rows and rows[0][0] == "":
+        header, rows = ("quantity", *rows[0][1:]), rows[1:]
+    for i, name in enumerate(header):
+        table.add_column(name, justify="left" if i == 0 else "right")
     for r in rows:
         table.add_row(*r)
     console = Console(width=110, record=True, force_terminal=False)
@@ -97,6 +101,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
         return 0
     opt = out["optimum"]
     rows = [
+        ("", "closed form"),
         ("transmit power P_t (eq. 7)", _fmt(out["transmit_power_W"] * 1e3) + " mW"),
         ("P_U (eq. 9)", _fmt(out["P_U"])),
         ("P_SNR = 2 tau (eq. 11)", _fmt(out["P_SNR"])),
