@@ -11,6 +11,7 @@ Notation: omega is the 1/e^2 divergence, sigma the per-axis jitter std,
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -160,13 +161,13 @@ def design_transmit_power(scenario: Scenario) -> float:
 class SkipRadius:
     """Where the detector may skip: the beam farther than ``radius`` from the receiver.
 
-    ``radius`` (rad) is the nominal beam-receiver distance beyond which a
-    window's averaged SNR reaches ``threshold_fraction`` Q-bar with probability
-    at most ``miss_per_window``; ``windows_per_gap`` such windows cover any
-    skipped stretch of at most one revolution, so the probability that a
-    skipped stretch would have reached Q-bar is at most ``miss_per_stretch``.
-    ``exact`` marks the noiseless case, where the bound is deterministic
-    (probability zero).
+    ``radius`` (rad) is the nominal beam-receiver distance beyond which an
+    aligned cover window's averaged SNR reaches ``threshold_fraction`` Q-bar
+    with probability at most ``miss_per_window``; ``windows_per_gap`` cover
+    windows (step ``cover_step_samples``) cover any skipped stretch of a field,
+    so the probability that a skipped stretch would have reached Q-bar is at
+    most ``miss_per_stretch``. ``exact`` marks the noiseless case, where the
+    bound is deterministic (probability zero).
     """
 
     radius: float
@@ -179,6 +180,128 @@ class SkipRadius:
     method: str
 
 
+@dataclass(frozen=True)
+class _Turb:
+    alpha: float
+    beta: float
+    interval_samples: int
+
+
+@functools.lru_cache(maxsize=16)
+def _gg_table(alpha: float, beta: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The Gamma-Gamma law of z (E z = 1) on a log grid: nodes, masses, upper tails.
+
+    Tabulated from the closed-form density between 1e-12 and 1e5, so tail masses
+    far below 1e-16 are summed, not differenced.
+    """
+    from acqsim.turbulence import gamma_gamma_pdf
+
+    grid = np.geomspace(1e-12, 1e5, 20001)
+    w = gamma_gamma_pdf(grid, alpha, beta) * grid * math.log(grid[1] / grid[0])
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    w /= w.sum()
+    tail = np.cumsum(w[::-1])[::-1]  # tail[i] = P(z >= grid[i])
+    return grid, w, tail
+
+
+def _log_mgf_truncated(
+    turb: _Turb, power: int, tail_mass: float, lam: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], float]:
+    """log E[exp(lam min(z^p, T))] for a vector of lam, with P(z^p > T) <= tail_mass; and T."""
+    grid, w, tail = _gg_table(turb.alpha, turb.beta)
+    idx = int(np.searchsorted(-tail, -tail_mass))  # first node with tail <= tail_mass
+    idx = min(max(idx, 1), grid.size - 1)
+    cap = float(grid[idx]) ** power
+    y = grid[:idx] ** power
+    body = np.exp(np.outer(lam, y) - np.outer(lam, np.full(idx, cap)))  # scaled by e^{-lam T}
+    mgf_scaled = body @ w[:idx] + float(tail[idx])
+    return np.log(mgf_scaled) + lam * cap, cap
+
+
+def _sum_quantile(turb: _Turb, power: int, count: int, target: float) -> float:
+    """s with P(sum of ``count`` iid z^power >= s) <= target, z ~ Gamma-Gamma, E z = 1.
+
+    Truncation at T (count P(z^p > T) <= target/2) plus a Chernoff bound on the
+    truncated sum: P(sum min(z^p, T) >= s) <= exp(-lambda s) E[exp(lambda min(z^p, T))]^count.
+    """
+    half = target / 2.0
+    _, cap = _log_mgf_truncated(turb, power, half / count, np.array([0.0]))
+    lam = np.geomspace(1e-3, 200.0, 400) / cap
+    log_m, _ = _log_mgf_truncated(turb, power, half / count, lam)
+    return float(np.min((count * log_m - math.log(half)) / lam))
+
+
+def _concentration_mean_bound(
+    *,
+    kp: float,
+    omega: float,
+    gain: float,
+    m_len: int,
+    theta: float,
+    per_window: float,
+    turb: _Turb | None,
+) -> float:
+    """Largest m(D) (mean SNR over Q at distance >= D) for which a cover window
+    of ``m_len`` samples reaches ``theta`` Q with probability <= ``per_window``.
+
+    Jitter part: C = K'/M sum_i g_i (g = exp(-2|u|^2/omega^2)) is a function of
+    the jitter's white numbers with |grad C|^2 <= kappa C, kappa = 8 K' G^2/(e omega^2 M)
+    (|grad g|^2 <= 8 g/(e omega^2)), so sqrt(C) is sqrt(kappa)/2-Lipschitz and
+    P(C >= C*) <= exp(-2 (sqrt C* - sqrt m)^2 / kappa); also C is Lipschitz with
+    K' L_g G / sqrt(M) (the plain Tsirelson-Ibragimov-Sudakov bound). Without
+    scintillation the window reaches theta Q only if C >= theta.
+
+    Scintillation part: given the jitter, A/Q = sum_j c_j z_j over coherence
+    intervals with 0 <= c_j <= c_max = K' n_c / M and sum_j c_j = C. The
+    truncated log-MGF psi is convex with psi(0) = 0, so sum_j psi(lam c_j) <=
+    (C / c_max) psi(lam c_max), and Chernoff gives
+    P(A >= theta Q | C) <= J P(z > T) + exp(-lam theta + (C/c_max) psi(lam c_max)).
+    Budget: 1/2 to the jitter bound, 1/4 to the truncation, 1/4 to Chernoff.
+    """
+    kappa = 8.0 * kp * gain**2 / (math.e * omega**2 * m_len)
+    lip = kp * (2.0 * math.exp(-0.5) / omega) * gain / math.sqrt(m_len)
+    if turb is None:
+        log_b = math.log(1.0 / per_window)
+        best = -math.inf
+        root = math.sqrt(theta) - math.sqrt(kappa * log_b / 2.0)
+        if root > 0:
+            best = root * root
+        best = max(best, theta - lip * math.sqrt(2.0 * log_b))
+        return best
+    nc = max(1, turb.interval_samples)
+    count = int(math.ceil(m_len / nc)) + 1
+    c_max = kp * nc / m_len
+    log_b = math.log(2.0 / per_window)
+    spread_sqrt = math.sqrt(kappa * log_b / 2.0)
+    spread_lin = lip * math.sqrt(2.0 * log_b)
+    u = np.geomspace(1e-3, 60.0, 600)
+    psi, _ = _log_mgf_truncated(turb, 1, per_window / 4 / count, u)
+    target = math.log(per_window / 4)
+
+    def ok(m: float) -> bool:
+        c_star = min((math.sqrt(m) + spread_sqrt) ** 2, m + spread_lin)
+        return float(np.min(-theta * u + c_star * psi)) / c_max <= target
+
+    if not ok(0.0):
+        return -math.inf
+    lo, hi = 0.0, theta
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+_CONCENTRATION = (
+    "Gaussian concentration of the jitter's contribution (+ Chernoff on the Gamma-Gamma gain)"
+)
+_CHERNOFF = "Chernoff bound on the window mean of the Gamma-Gamma gain"
+
+
+@functools.lru_cache(maxsize=64)
 def skip_radius(
     *,
     peak_snr: float,
@@ -191,6 +314,8 @@ def skip_radius(
     gap_duration_s: float,
     averaging: str,
     miss_probability: float = 1e-9,
+    vibration_gain: float | None = None,
+    turbulence: tuple[float, float, int] | None = None,
 ) -> SkipRadius:
     """The radius outside which the detector skips, with its miss bound.
 
@@ -202,68 +327,120 @@ def skip_radius(
     scintillation : whether h_c fluctuates (Gamma-Gamma) or is the constant gamma.
     window_samples : N, samples per averaging window.
     sample_rate_Hz : f_s.
-    gap_duration_s : the longest stretch that can be skipped at once (one revolution
-        at the FOU edge is enough: consecutive passes are at most one revolution apart).
+    gap_duration_s : the longest stretch that can be skipped at once (a field).
     averaging : "sliding" or "block".
-    miss_probability : the bound on the probability that a skipped stretch would
+    miss_probability : bound on the probability that a skipped stretch would
         have reached Q-bar (default 1e-9).
+    vibration_gain : G (rad), the jitter generator's gain from its white numbers
+        (:meth:`acqsim.vibration.VibrationModel.operator_norm`); enables the
+        concentration bound.
+    turbulence : (alpha, beta, samples per coherence interval) when h_c scintillates.
 
     Notes
     -----
-    Noiseless (sigma = 0, no scintillation): SNR(t) <= K exp(-2 D^2/omega^2)
-    whenever the beam is at distance >= D, so no window can reach Q-bar beyond
-    D_0 = omega sqrt(ln(K/Q)/2); the skip is exact.
+    *Cover.* A sliding window of N samples lies inside one of the aligned cover
+    windows of M = N + S samples (step S), whose average is then at least
+    N/M of it, so a crossing in a skipped stretch implies a cover window
+    reaching theta = N/M of Q-bar; block windows are their own cover
+    (theta = 1). A field has at most T f_s / S + 2 cover windows; the union
+    bound over them gives the stated probability per stretch.
 
-    Otherwise, Markov's inequality on the window average A: the mean SNR of a
-    sample at nominal distance >= D is at most K omega^2/w2 exp(-2 D^2/w2)
-    (eq. 5 with E[h_c] = gamma), so P(A >= theta Q) <= m(D)/theta with
-    m(D) = K omega^2 / (w2 Q) exp(-2 D^2/w2). A sliding window of N samples lies
-    inside one of the aligned cover windows of N + S samples (step S = N/8),
-    whose average is then at least N/(N+S) of it, so theta = N/(N+S) and a
-    skipped stretch of T seconds needs T f_s/S + 2 cover windows; block windows
-    are their own cover (theta = 1). The union bound over the cover windows gives
-    the stated miss probability per stretch. Markov ignores the averaging over
-    the window and is conservative (the radius is larger than needed); it is
-    rigorous under the model.
+    *Noiseless* (sigma = 0, no scintillation): SNR <= K exp(-2 D^2/omega^2) at
+    distance >= D, so no window reaches Q-bar beyond omega sqrt(ln(K/Q)/2): exact.
+
+    *Markov:* the mean SNR at distance >= D is at most
+    m(D) = K omega^2/(w2 Q) exp(-2 D^2/w2) times Q (eq. 5 with E[h_c] = gamma),
+    so P(A >= theta Q) <= m(D)/theta.
+
+    *Gaussian concentration* (jitter without scintillation; used when it gives
+    the smaller radius): a cover window's average over Q-bar is a function F(w)
+    of the standard-normal numbers w that generate the jitter (x = G w, with
+    G = ``vibration_gain`` bounding the generator's gain). F is Lipschitz with
+    constant L = K' L_g G / sqrt(M), where K' = K/Q and L_g = 2 e^{-1/2}/omega
+    bounds the gradient of exp(-2|u|^2/omega^2), so (Tsirelson-Ibragimov-
+    Sudakov) P(F - E F >= t) <= exp(-t^2/(2 L^2)), with E F <= m(D).
+
+    *Chernoff* (scintillation without jitter): A/Q <= K' exp(-2 D^2/omega^2)
+    mean(z), z = h_c/gamma; mean(z) over a window is bounded by a Chernoff
+    bound on the sum of the iid coherence-interval values (truncated
+    Gamma-Gamma law).
+
+    With both jitter and scintillation the Markov bound is used: the heavy
+    Gamma-Gamma tail makes the Lipschitz constant of the combined average too
+    large for the concentration bound to beat it.
     """
     if peak_snr <= 0 or snr_threshold <= 0:
         raise ValueError("peak_snr and snr_threshold must be > 0")
     n = max(1, int(window_samples))
-    if averaging == "sliding":
-        step = max(1, n // 8)
-        theta = n / (n + step)
-    elif averaging == "block":
-        step = n
-        theta = 1.0
-    else:
-        raise ValueError(f"unknown averaging {averaging!r}")
-    windows = int(math.ceil(gap_duration_s * sample_rate_Hz / step)) + 2
+    field_samples = gap_duration_s * sample_rate_Hz
+    kp = peak_snr / snr_threshold
     if sigma == 0.0 and not scintillation:
-        ratio = peak_snr / snr_threshold
-        radius = omega * math.sqrt(max(0.0, math.log(ratio)) / 2.0) if ratio > 1 else 0.0
-        # a hair outside, against rounding in the sampled SNR
+        radius = omega * math.sqrt(max(0.0, math.log(kp)) / 2.0) if kp > 1 else 0.0
+        step = max(1, n // 8) if averaging == "sliding" else n
         return SkipRadius(
-            radius=radius * (1 + 1e-9) + 1e-12,
+            radius=radius * (1 + 1e-9) + 1e-12,  # a hair outside, against rounding
             miss_per_stretch=0.0,
             miss_per_window=0.0,
-            windows_per_gap=windows,
+            windows_per_gap=int(math.ceil(field_samples / step)) + 2,
             threshold_fraction=1.0,
             cover_step_samples=step,
             exact=True,
             method="deterministic envelope",
         )
+    if averaging == "sliding":
+        steps = sorted({max(1, n // k) for k in (4, 8, 16, 32, 64)}, reverse=True)
+    elif averaging == "block":
+        steps = [n]
+    else:
+        raise ValueError(f"unknown averaging {averaging!r}")
     w2 = omega**2 + 4.0 * sigma**2
-    per_window = miss_probability / windows
-    # m(D)/theta <= per_window  <=>  D^2 >= (w2/2) ln(K omega^2 / (w2 Q theta per_window))
-    arg = peak_snr * omega**2 / (w2 * snr_threshold * theta * per_window)
-    radius = math.sqrt(max(0.0, w2 / 2.0 * math.log(arg))) if arg > 1 else 0.0
-    return SkipRadius(
-        radius=radius,
-        miss_per_stretch=miss_probability,
-        miss_per_window=per_window,
-        windows_per_gap=windows,
-        threshold_fraction=theta,
-        cover_step_samples=step,
-        exact=False,
-        method="Markov bound on the window mean, union over cover windows",
-    )
+    m_coef = kp * omega**2 / w2  # m(D) = m_coef exp(-2 D^2 / w2)
+
+    def radius_for(mean_bound: float) -> float:
+        """Smallest D with m(D) <= mean_bound."""
+        if mean_bound <= 0:
+            return math.inf
+        arg = m_coef / mean_bound
+        return math.sqrt(w2 / 2.0 * math.log(arg)) if arg > 1 else 0.0
+
+    best: SkipRadius | None = None
+    turb = _Turb(*turbulence) if (scintillation and turbulence is not None) else None
+    for step in steps:
+        theta = n / (n + step) if averaging == "sliding" else 1.0
+        m_len = n + step if averaging == "sliding" else n
+        windows = int(math.ceil(field_samples / step)) + 2
+        per_window = miss_probability / windows
+        candidates = [(radius_for(theta * per_window), "Markov bound on the window mean")]
+        if sigma == 0.0 and turb is not None:
+            # scintillation only: A <= K' exp(-2 D^2/omega^2) mean(z); Chernoff on mean(z)
+            nc = max(1, turb.interval_samples)
+            count = int(math.ceil(m_len / nc)) + 1
+            a_bound = nc * _sum_quantile(turb, 1, count, per_window) / m_len
+            candidates.append((radius_for(theta / a_bound), _CHERNOFF))
+        elif sigma > 0.0 and vibration_gain is not None and (turb is not None or not scintillation):
+            bound = _concentration_mean_bound(
+                kp=kp,
+                omega=omega,
+                gain=vibration_gain,
+                m_len=m_len,
+                theta=theta,
+                per_window=per_window,
+                turb=turb,
+            )
+            if bound > 0:
+                candidates.append((radius_for(bound), _CONCENTRATION))
+        radius, method = min(candidates)
+        cand = SkipRadius(
+            radius=radius,
+            miss_per_stretch=miss_probability,
+            miss_per_window=per_window,
+            windows_per_gap=windows,
+            threshold_fraction=theta,
+            cover_step_samples=step,
+            exact=False,
+            method=method + ", union over cover windows",
+        )
+        if best is None or cand.radius < best.radius:
+            best = cand
+    assert best is not None
+    return best

@@ -134,6 +134,10 @@ class EngineConfig:
             gap_duration_s=t_field,
             averaging=scenario.snr_averaging,
             miss_probability=miss_probability,
+            vibration_gain=vib.operator_norm(),
+            turbulence=None
+            if shape is None
+            else (shape[0], shape[1], turb.interval_samples),
         )
         if seed is None:
             seed = scenario.seed if scenario.seed is not None else 0

@@ -289,6 +289,20 @@ class VibrationModel:
             f" taps_per_phase={self.taps_per_phase})"
         )
 
+    def operator_norm(self, nfft: int = 8192) -> float:
+        """Bound on the gain from the low-rate white numbers to detector samples (rad).
+
+        For any window, ``||y||_2 <= G ||w||_2`` per axis with
+        ``G^2 = sum_p max_f |H_p(f)|^2``, the polyphase branches' peak responses
+        (each branch filters ``w`` at the low rate). Used by the detector's skip
+        bound (Gaussian concentration, :func:`acqsim.channel.skip_radius`).
+        """
+        if self.std_rad == 0.0:
+            return 0.0
+        branches = self.taps.reshape(self.taps_per_phase, self.upsample)
+        resp = np.abs(np.fft.rfft(branches, n=max(nfft, 4 * self.taps_per_phase), axis=0)) ** 2
+        return float(math.sqrt(float(np.sum(resp.max(axis=0)))))
+
     def window(
         self, stream_x: BlockStream, stream_y: BlockStream, n0: int, n1: int
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
