@@ -32,6 +32,24 @@ __all__ = [
 ]
 
 
+def _one_line(text: str) -> str:
+    """``text`` with line breaks and other unprintable characters escaped."""
+    if text.isprintable():
+        return text
+    return "".join(
+        c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text
+    )
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    """A short one-line repr of a user value for an error message."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer too long to print in decimal
+        text = f"<{value.bit_length()}-bit integer>" if isinstance(value, int) else "<value>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class ScenarioError(ValueError):
     """A scenario (file, key or override) is invalid; ``str()`` is one line."""
 
@@ -40,7 +58,7 @@ class ScenarioError(ValueError):
         self.key = key
         self.message = message
         where = f"{source}: {key}: " if key else f"{source}: "
-        super().__init__(where + message)
+        super().__init__(_one_line(where + message))
 
 
 # ---------------------------------------------------------------- schema ---
@@ -48,28 +66,39 @@ class ScenarioError(ValueError):
 Check = Callable[[Any], str | None]
 
 
+# Floats are kept within these magnitudes (or 0): far beyond any physical value
+# in the keys' units, and narrow enough that the SI accessors and the products
+# of a few of them (epsilon, window_samples, N0) stay finite and non-zero.
+MAX_MAGNITUDE = 1e30
+MIN_MAGNITUDE = 1e-30
+
+
 def _positive(x: Any) -> str | None:
-    return None if x > 0 else f"must be > 0 (got {x!r})"
+    return None if x > 0 else f"must be > 0 (got {_show(x)})"
 
 
 def _nonneg(x: Any) -> str | None:
-    return None if x >= 0 else f"must be >= 0 (got {x!r})"
+    return None if x >= 0 else f"must be >= 0 (got {_show(x)})"
 
 
 def _fraction(x: Any) -> str | None:
-    return None if 0 < x <= 1 else f"must be in (0, 1] (got {x!r})"
+    return None if 0 < x <= 1 else f"must be in (0, 1] (got {_show(x)})"
 
 
 def _coverage(x: Any) -> str | None:
-    return None if 0 < x <= 0.5 else f"must be in (0, 1/2] (got {x!r})"
+    return None if 0 < x <= 0.5 else f"must be in (0, 1/2] (got {_show(x)})"
+
+
+def _decibel(x: Any) -> str | None:
+    return None if -100 <= x <= 100 else f"must be in [-100, 100] dB (got {_show(x)})"
 
 
 def _int_positive(x: Any) -> str | None:
-    return None if x >= 1 else f"must be >= 1 (got {x!r})"
+    return None if x >= 1 else f"must be >= 1 (got {_show(x)})"
 
 
 def _int_nonneg(x: Any) -> str | None:
-    return None if x >= 0 else f"must be >= 0 (got {x!r})"
+    return None if x >= 0 else f"must be >= 0 (got {_show(x)})"
 
 
 @dataclass(frozen=True)
@@ -104,7 +133,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "responsivity_A_per_W": _k("float", "photoelectric response R_r", _positive),
         "noise_current_nA": _k("float", "noise current std sigma_n (N0 = sigma_n^2)", _positive),
         "local_oscillator_mW": _k("float", "local oscillator power P_L", _positive),
-        "snr_threshold_dB": _k("float", "average-SNR threshold Q", None),
+        "snr_threshold_dB": _k("float", "average-SNR threshold Q", _decibel),
         "snr_window_s": _k("float", "averaging time T_stat", _positive),
         "sample_rate_kHz": _k("float", "detector sample rate f_s", _positive),
         "field_detection_probability": _k("float", "P_V", _fraction),
@@ -157,8 +186,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
 }
 
 
-def _suggest(name: str, options: list[str]) -> str:
-    near = difflib.get_close_matches(name, options, n=1, cutoff=0.5)
+def _suggest(name: Any, options: list[str]) -> str:
+    near = difflib.get_close_matches(str(name)[:200], options, n=1, cutoff=0.5)
     return f" (did you mean {near[0]!r}?)" if near else f" (valid: {', '.join(sorted(options))})"
 
 
@@ -166,26 +195,35 @@ def _coerce(source: str, dotted: str, spec: Key, value: Any) -> Any:
     """Check the type of ``value`` against ``spec``; ints are accepted as floats."""
     if spec.kind == "float":
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ScenarioError(source, dotted, f"must be a number (got {value!r})")
-        value = float(value)
+            raise ScenarioError(source, dotted, f"must be a number (got {_show(value)})")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ScenarioError(source, dotted, f"must be finite (got {_show(value)})") from None
         if not math.isfinite(value):
             raise ScenarioError(source, dotted, f"must be finite (got {value!r})")
+        if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+            raise ScenarioError(
+                source,
+                dotted,
+                f"must be 0 or between {MIN_MAGNITUDE:g} and {MAX_MAGNITUDE:g} "
+                f"in magnitude (got {value!r})",
+            )
     elif spec.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer() and math.isfinite(value):
                 value = int(value)
             else:
-                raise ScenarioError(source, dotted, f"must be an integer (got {value!r})")
+                raise ScenarioError(source, dotted, f"must be an integer (got {_show(value)})")
     elif spec.kind == "bool":
         if not isinstance(value, bool):
-            raise ScenarioError(source, dotted, f"must be true or false (got {value!r})")
+            raise ScenarioError(source, dotted, f"must be true or false (got {_show(value)})")
     elif spec.kind == "str":
         if not isinstance(value, str):
-            raise ScenarioError(source, dotted, f"must be a string (got {value!r})")
+            raise ScenarioError(source, dotted, f"must be a string (got {_show(value)})")
         if spec.choices and value not in spec.choices:
-            raise ScenarioError(
-                source, dotted, f"must be one of {', '.join(map(repr, spec.choices))} (got {value!r})"
-            )
+            choices = ", ".join(map(repr, spec.choices))
+            raise ScenarioError(source, dotted, f"must be one of {choices} (got {_show(value)})")
     if spec.check is not None:
         problem = spec.check(value)
         if problem:
@@ -232,7 +270,9 @@ def _cross_checks(c: dict[str, dict[str, Any]], source: str) -> None:
     has_ab = "alpha" in turb or "beta" in turb
     if has_ab and "rytov_variance" in turb:
         raise ScenarioError(
-            source, "turbulence.rytov_variance", "give either alpha + beta or rytov_variance, not both"
+            source,
+            "turbulence.rytov_variance",
+            "give either alpha + beta or rytov_variance, not both",
         )
     if has_ab and not ("alpha" in turb and "beta" in turb):
         missing = "beta" if "alpha" in turb else "alpha"
@@ -261,26 +301,56 @@ def _cross_checks(c: dict[str, dict[str, Any]], source: str) -> None:
 # -------------------------------------------------------------- overrides ---
 
 
-def parse_override(text: str, source: str = "--set") -> tuple[str, str, Any]:
-    """Parse ``section.key=value`` (value in TOML syntax, bare strings allowed)."""
-    if "=" not in text:
-        raise ScenarioError(source, None, f"expected section.key=value (got {text!r})")
-    lhs, rhs = text.split("=", 1)
-    lhs = lhs.strip()
-    rhs = rhs.strip()
+def _toml_value_error(exc: ValueError) -> str:
+    """The message for a non-TOMLDecodeError ValueError escaping tomllib."""
+    if "integer string conversion" in str(exc):
+        return "an integer has too many digits"
+    return str(exc)
+
+
+def _split_key(lhs: str, source: str, text: str) -> tuple[str, str]:
+    """``section.key`` -> (section, key), both in the schema."""
     if lhs.count(".") != 1 or not all(lhs.split(".")):
-        raise ScenarioError(source, None, f"expected section.key=value (got {text!r})")
+        raise ScenarioError(source, None, f"expected section.key=value (got {_show(text)})")
     section, key = lhs.split(".")
     if section not in SCHEMA:
         raise ScenarioError(source, lhs, "unknown section" + _suggest(section, list(SCHEMA)))
     if key not in SCHEMA[section]:
         raise ScenarioError(source, lhs, "unknown key" + _suggest(key, list(SCHEMA[section])))
+    return section, key
+
+
+def parse_override(text: str, source: str = "--set") -> tuple[str, str, Any]:
+    """Parse ``section.key=value`` (value in TOML syntax, bare strings allowed).
+
+    For string keys the value is taken as written unless it is a quoted TOML
+    string, so ``mission.name=2024`` gives the name ``"2024"``.
+    """
+    if not isinstance(text, str):
+        raise ScenarioError(source, None, f"expected section.key=value (got {_show(text)})")
+    if "=" not in text:
+        raise ScenarioError(source, None, f"expected section.key=value (got {_show(text)})")
+    lhs, rhs = text.split("=", 1)
+    lhs = lhs.strip()
+    rhs = rhs.strip()
+    section, key = _split_key(lhs, source, text)
     if rhs == "":
         raise ScenarioError(source, lhs, "empty value")
+    if "\n" in rhs or "\r" in rhs:
+        raise ScenarioError(source, lhs, "the value must be on one line")
+    value: Any
     try:
-        value = tomllib.loads(f"v = {rhs}")["v"]
+        parsed = tomllib.loads(f"v = {rhs}")
     except tomllib.TOMLDecodeError:
         value = rhs  # a bare string such as dual-scan
+    except RecursionError:
+        raise ScenarioError(source, lhs, "value nested too deeply") from None
+    except ValueError as exc:  # tomllib lets int() and datetime errors through
+        raise ScenarioError(source, lhs, _toml_value_error(exc)) from None
+    else:
+        value = parsed["v"]
+        if SCHEMA[section][key].kind == "str" and not isinstance(value, str):
+            value = rhs
     return section, key, value
 
 
@@ -296,12 +366,14 @@ def apply_overrides(
     if not overrides:
         return out
     items: list[tuple[str, str, Any]] = []
-    if isinstance(overrides, list):
+    if isinstance(overrides, list | tuple):
         items = [parse_override(o) for o in overrides]
     else:
         for name, value in overrides.items():
+            if not isinstance(name, str):
+                raise ScenarioError("override", None, f"expected a key name (got {_show(name)})")
             dotted = name.replace("__", ".")
-            section, key, _ = parse_override(f"{dotted}=0", source="override")
+            section, key = _split_key(dotted.strip(), "override", name)
             items.append((section, key, value))
     for section, key, value in items:
         body = out.setdefault(section, {})
@@ -532,11 +604,35 @@ class Scenario:
         return self.speed * self.snr_window_s / (self.coverage * self.pitch)
 
 
+_TOML_ESCAPES = {
+    '"': '\\"',
+    "\\": "\\\\",
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string: quote, backslash and control characters escaped."""
+    out = []
+    for c in text:
+        if c in _TOML_ESCAPES:
+            out.append(_TOML_ESCAPES[c])
+        elif ord(c) < 0x20 or ord(c) == 0x7F:
+            out.append(f"\\u{ord(c):04X}")
+        else:
+            out.append(c)
+    return '"' + "".join(out) + '"'
+
+
 def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return json.dumps(value)
+        return _toml_string(value)
     if isinstance(value, float):
         return repr(value)
     return str(value)
@@ -571,7 +667,7 @@ def load_scenario(
     p = Path(path)
     source = str(p)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ScenarioError(source, None, "no such file") from None
     except IsADirectoryError:
@@ -580,10 +676,18 @@ def load_scenario(
         raise ScenarioError(source, None, "not a UTF-8 text file") from None
     except OSError as exc:
         raise ScenarioError(source, None, f"cannot read ({exc.strerror})") from None
+    except ValueError as exc:  # e.g. an embedded NUL in the path
+        raise ScenarioError(source, None, f"cannot read ({exc})") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, None, f"TOML syntax error: {exc}") from None
+    except ValueError as exc:  # tomllib lets int() errors through (over 4300 digits)
+        raise ScenarioError(source, None, f"TOML syntax error: {_toml_value_error(exc)}") from None
+    except RecursionError:
+        raise ScenarioError(
+            source, None, "TOML syntax error: arrays or tables nested too deeply"
+        ) from None
     merged: dict[str, Any] = dict(raw)
     if overrides:
         merged = apply_overrides(merged, overrides)
