@@ -1,0 +1,247 @@
+"""The ``acqsim analyze``, ``acqsim sweep`` and ``acqsim timeline`` subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from acqsim.errors import InputError
+
+__all__ = ["register"]
+
+
+def register(sub: Any) -> None:
+    """Add ``analyze``, ``sweep`` and ``timeline`` to the CLI (called by :mod:`acqsim.cli_run`)."""
+    from acqsim.cli import _add_scenario_args
+    from acqsim.cli_run import _positive_int, _seed
+
+    p = sub.add_parser("analyze", help="simulation against the closed forms, from a run's logs")
+    p.add_argument("run_dir", help="run directory (manifest + shards) or sweep directory")
+    p.add_argument("--json", action="store_true", help="print JSON (SI units)")
+    p.add_argument("--html", metavar="REPORT", help="write a self-contained HTML report")
+    p.add_argument(
+        "--plots",
+        metavar="DIR",
+        help="write the figures (PNG) and, for a sweep, analysis.csv here "
+        "(default for a sweep: the sweep directory)",
+    )
+    p.add_argument("--skip-bad", action="store_true", help="skip unreadable or foreign shards")
+    p.set_defaults(handler=cmd_analyze)
+
+    p = sub.add_parser("sweep", help="run a scenario over a grid of parameter values")
+    _add_scenario_args(p)
+    p.add_argument("--param", action="append", metavar="SECTION.KEY", help="swept key (repeatable)")
+    p.add_argument(
+        "--values",
+        action="append",
+        metavar="LIST|START:STOP:STEP",
+        help="values of the preceding --param: a,b,c or start:stop:step (stop included)",
+    )
+    p.add_argument("--trials", type=_positive_int("--trials"), required=True)
+    p.add_argument("--out", required=True, help="sweep directory (one run directory a point)")
+    p.add_argument(
+        "--workers",
+        type=_positive_int("--workers"),
+        default=None,
+        help="worker processes per point (default: all cores)",
+    )
+    p.add_argument("--seed", type=_seed, help="master seed (default: run.seed)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(handler=cmd_sweep)
+
+    p = sub.add_parser("timeline", help="figure of one trial's acquisition sequence")
+    p.add_argument("run_dir", help="run directory")
+    p.add_argument("--trial", type=int, required=True, help="trial number")
+    p.add_argument("--out", help="PNG file (default: timeline-trial-K.png)")
+    p.set_defaults(handler=cmd_timeline)
+
+
+# ---------------------------------------------------------------- analyze ---
+
+
+def _skipped_note(skipped: list[tuple[Path, str]]) -> None:
+    if skipped:
+        print(f"skipped {len(skipped)} bad shard(s):", file=sys.stderr)
+        for _, reason in skipped:
+            print(f"  {reason}", file=sys.stderr)
+
+
+def _plot_dir(path: str) -> Path:
+    d = Path(path)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--plots {d}: cannot create ({exc.strerror or exc})") from None
+    return d
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from acqsim import analysis
+    from acqsim.cli import _fmt, _table, dump_json
+
+    result = analysis.analyze_path(args.run_dir, skip_bad=args.skip_bad)
+    if isinstance(result, analysis.SweepAnalysis):
+        return _print_sweep(result, args, _fmt, _table, dump_json)
+    written: list[Path] = []
+    if args.plots:
+        d = _plot_dir(args.plots)
+        written.append(analysis.save_figure(analysis.report_figure(result), d / "analysis.png"))
+    if args.html:
+        written.append(analysis.write_html(result, args.html, _fmt))
+    s = result.summary
+    if args.json:
+        print(dump_json(result.to_dict()))
+    else:
+        title = (
+            f"acqsim analyze: {result.scenario_name} ({result.mode}), {s['trials']} trials "
+            f"from {s['shards']} shard(s) in {result.path}"
+        )
+        print(_table(title, analysis.summary_rows(result, _fmt)))
+        print("intervals: 95 %, mean +- 1.96 s/sqrt(n) (central limit theorem); P_SNR: Wilson")
+        if not s["complete"]:
+            print(
+                f"INCOMPLETE: the shards hold {s['trials']} of the {s['trials_expected']} "
+                "trials the manifest lists"
+            )
+        for w in written:
+            print(f"wrote {w}")
+    _skipped_note(result.skipped)
+    return 0
+
+
+def _print_sweep(sa: Any, args: argparse.Namespace, _fmt: Any, _table: Any, dump_json: Any) -> int:
+    from acqsim import analysis
+
+    d = _plot_dir(args.plots) if args.plots else sa.path
+    written = [analysis.save_figure(analysis.sweep_figure(sa), d / "sweep-analysis.png")]
+    csv = d / "analysis.csv"
+    try:
+        tmp = csv.with_name(csv.name + ".tmp")
+        sa.table.to_csv(tmp, index=False)
+        tmp.replace(csv)
+    except OSError as exc:
+        raise InputError(f"{csv}: cannot write ({exc.strerror or exc})") from None
+    written.append(csv)
+    if args.html:
+        written.append(analysis.write_html(sa, args.html, _fmt))
+    t = sa.table
+    if args.json:
+        records = t.to_dict(orient="records")
+        print(
+            dump_json(
+                {
+                    "path": str(sa.path),
+                    "keys": sa.keys,
+                    "points": records,
+                    "skipped": [{"file": str(p), "reason": r} for p, r in sa.skipped],
+                }
+            )
+        )
+    else:
+        keys = sa.keys
+        rows: list[tuple[str, ...]] = [
+            (
+                "",
+                "n",
+                "E sim ± 95 % (J)",
+                "E_M (J)",
+                "rel. err",
+                "P_SNR sim",
+                "P_SNR th",
+                "E_M at sim P_SNR",
+                "KS D",
+            )
+        ]
+        for _, r in t.iterrows():
+            n = int(r["trials"]) if math.isfinite(float(r["trials"])) else 0
+            trials = f"{n}" + ("" if bool(r.get("complete", False)) else "*")
+            if n:
+                half = (r["energy_ci_high_J"] - r["energy_ci_low_J"]) / 2
+                cells = (
+                    f"{_fmt(r['energy_mean_J'])} ± {_fmt(half, 2)}",
+                    _fmt(r["energy_pred_J"]),
+                    f"{r['energy_rel_error']:+.1%}",
+                    _fmt(r["p_snr_sim"]),
+                    _fmt(r["p_snr_pred"]),
+                    _fmt(r["energy_pred_sim_psnr_J"]),
+                    _fmt(r["ks_stat"], 3),
+                )
+            else:
+                cells = ("not run",) + ("-",) * 6
+            label = ", ".join(_fmt(r[k]) for k in keys)
+            rows.append((label, trials, *cells))
+        names = ", ".join(k.split(".")[-1] for k in keys)
+        title = f"acqsim analyze: sweep {sa.path} ({len(t)} points; rows: {names})"
+        print(_table(title, rows))
+        print("intervals: 95 %, mean +- 1.96 s/sqrt(n) (central limit theorem); * incomplete")
+        for w in written:
+            print(f"wrote {w}")
+    _skipped_note(sa.skipped)
+    return 0
+
+
+# ------------------------------------------------------------------ sweep ---
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from acqsim import analysis
+    from acqsim.cli import _scenario
+
+    params = args.param or []
+    values = args.values or []
+    if not params:
+        raise InputError("--param: give at least one --param SECTION.KEY --values ...")
+    if len(params) != len(values):
+        raise InputError(
+            f"--param/--values: {len(params)} --param but {len(values)} --values "
+            "(give one --values after each --param)"
+        )
+    base = _scenario(args)
+    grid = [(k.strip(), analysis.expand_values(v)) for k, v in zip(params, values, strict=True)]
+    points = analysis.sweep_points(base, grid)  # validate every point before running
+    quiet = args.quiet or args.json
+
+    def progress(p: Any, result: Any) -> None:
+        if not quiet:
+            print(
+                f"[{p.index + 1}/{len(points)}] {p.dir}: {len(result.trials)} trials "
+                f"({result.shards_run} shard(s) run, {result.shards_reused} reused, "
+                f"{result.wall_s:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    try:
+        analysis.sweep(
+            base,
+            grid,
+            trials=args.trials,
+            out=args.out,
+            seed=args.seed,
+            workers=args.workers,
+            quiet=quiet,
+            on_point=progress,
+        )
+    except PermissionError as exc:
+        raise InputError(f"--out {args.out}: cannot write ({exc.strerror})") from None
+    ns = argparse.Namespace(json=args.json, plots=None, html=None, skip_bad=False)
+    from acqsim.cli import _fmt, _table, dump_json
+
+    return _print_sweep(analysis.analyze_sweep(args.out), ns, _fmt, _table, dump_json)
+
+
+# --------------------------------------------------------------- timeline ---
+
+
+def cmd_timeline(args: argparse.Namespace) -> int:
+    from acqsim.analysis import save_figure
+    from acqsim.timeline import load_trial, timeline_figure
+
+    events, params = load_trial(args.run_dir, args.trial)
+    out = Path(args.out) if args.out else Path(f"timeline-trial-{args.trial}.png")
+    save_figure(timeline_figure(events, params), out)
+    print(f"wrote {out}")
+    return 0
