@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
+from acqsim import geometry
 from acqsim.geometry import (
     Pass,
     arc_length,
@@ -455,3 +456,28 @@ def test_angle_is_reduced_modulo_two_pi() -> None:
     assert [p.revolution for p in a] == [p.revolution for p in b]
     assert [p.t_closest for p in a] == pytest.approx([p.t_closest for p in b], rel=1e-12)
     assert [p.cross_track for p in a] == pytest.approx([p.cross_track for p in b], rel=1e-9)
+
+
+# ---------------------------------------------------------------- sample_positions ---
+
+
+@pytest.mark.parametrize("n0", [0, 3, 1_000, 17_000_000, 176_990_000])
+def test_sample_positions_match_exact(n0: int) -> None:
+    """Hermite interpolation between exact nodes equals position() to 1e-14 rad (Table 1)."""
+    fs, d, v = 1e4, 30e-6, 10e-6
+    n1 = n0 + 20_000
+    x, y = geometry.sample_positions(n0, n1, fs, d, v)
+    ex, ey = geometry.position(np.arange(n0, n1) / fs, d, v)
+    assert np.max(np.abs(x - ex)) < 1e-14
+    assert np.max(np.abs(y - ey)) < 1e-14
+
+
+def test_sample_positions_bitwise_slices() -> None:
+    """A sample's value does not depend on the range it is requested in."""
+    fs, d, v = 1e4, 30e-6, 10e-6
+    fx, fy = geometry.sample_positions(0, 300_000, fs, d, v)
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        a, b = sorted(rng.integers(0, 300_000, size=2))
+        x, y = geometry.sample_positions(int(a), int(b), fs, d, v)
+        assert np.array_equal(x, fx[a:b]) and np.array_equal(y, fy[a:b])

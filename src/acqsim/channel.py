@@ -117,18 +117,12 @@ class LinkBudget:
     def snr_per_gain(self, transmit_power_W: float) -> float:
         """Coherent SNR per unit of h_t h_c: 2 P_t P_L R_r^2 / N0 (eqs. 2-3)."""
         return (
-            2.0
-            * transmit_power_W
-            * self.local_oscillator_W
-            * self.responsivity**2
-            / self.noise_psd
+            2.0 * transmit_power_W * self.local_oscillator_W * self.responsivity**2 / self.noise_psd
         )
 
     def snr(self, transmit_power_W: float, h_t: ArrayLike, h_c: ArrayLike) -> NDArray[np.float64]:
         """Instantaneous coherent SNR 2 P_t h_t h_c P_L R_r^2 / N0 (-)."""
-        return np.asarray(
-            self.snr_per_gain(transmit_power_W) * np.asarray(h_t) * np.asarray(h_c)
-        )
+        return np.asarray(self.snr_per_gain(transmit_power_W) * np.asarray(h_t) * np.asarray(h_c))
 
 
 def link_budget(scenario: Scenario) -> LinkBudget:
@@ -188,7 +182,9 @@ class _Turb:
 
 
 @functools.lru_cache(maxsize=16)
-def _gg_table(alpha: float, beta: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+def _gg_table(
+    alpha: float, beta: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The Gamma-Gamma law of z (E z = 1) on a log grid: nodes, masses, upper tails.
 
     Tabulated from the closed-form density between 1e-12 and 1e5, so tail masses

@@ -91,11 +91,22 @@ def _table(title: str, rows: Sequence[tuple[str, ...]]) -> str:
 # ---------------------------------------------------------------- predict ---
 
 
+def _closed_form(fn: Callable[[Scenario], dict[str, Any]], scenario: Scenario) -> dict[str, Any]:
+    """Evaluate the closed form; arithmetic overflow is a property of the input."""
+    try:
+        return fn(scenario)
+    except (ArithmeticError, ValueError) as exc:
+        raise InputError(
+            f"{scenario.source}: the scenario's values are outside what the closed form can "
+            f"evaluate ({type(exc).__name__}: {exc})"
+        ) from None
+
+
 def cmd_predict(args: argparse.Namespace) -> int:
     from acqsim.theory import predict
 
     scenario = _scenario(args)
-    out = predict(scenario)
+    out = _closed_form(predict, scenario)
     if args.json:
         print(dump_json(out))
         return 0
@@ -137,7 +148,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from acqsim.theory import optimize_numeric
 
     scenario = _scenario(args)
-    out = optimize_numeric(scenario)
+    out = _closed_form(optimize_numeric, scenario)
     if args.json:
         print(dump_json(out))
         return 0

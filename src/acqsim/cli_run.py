@@ -43,7 +43,9 @@ def register(sub: Any) -> None:
     _add_scenario_args(p)
     p.add_argument("--trials", type=_positive_int("--trials"), help="trials (default: run.trials)")
     p.add_argument("--seed", type=_seed, help="master seed (default: run.seed)")
-    p.add_argument("--out", help="run directory (default: runs/<scenario>-<hash>-s<seed>-n<trials>)")
+    p.add_argument(
+        "--out", help="run directory (default: runs/<scenario>-<hash>-s<seed>-n<trials>)"
+    )
     p.add_argument(
         "--workers", type=_positive_int("--workers"), help="worker processes (default: all cores)"
     )

@@ -107,9 +107,7 @@ class EngineConfig:
         psd = None
         if scenario.psd_file is not None:
             psd = from_psd_file(scenario.psd_file)
-        vib = VibrationModel(
-            scenario.vibration_std, scenario.vibration_bandwidth_Hz, fs, psd=psd
-        )
+        vib = VibrationModel(scenario.vibration_std, scenario.vibration_bandwidth_Hz, fs, psd=psd)
         shape = scenario.turbulence_shape
         turb = TurbulenceModel(
             scenario.turbulence_scale,
@@ -135,9 +133,7 @@ class EngineConfig:
             averaging=scenario.snr_averaging,
             miss_probability=miss_probability,
             vibration_gain=vib.operator_norm(),
-            turbulence=None
-            if shape is None
-            else (shape[0], shape[1], turb.interval_samples),
+            turbulence=None if shape is None else (shape[0], shape[1], turb.interval_samples),
         )
         if seed is None:
             seed = scenario.seed if scenario.seed is not None else 0
@@ -320,9 +316,8 @@ class LinkField:
         n = cfg.window
         s0 = e0 - n + 1  # first sample of the first window (may be < 0: before the field)
         first = max(s0, 0)
-        idx = np.arange(first, e1 + 1, dtype=np.int64)
-        t = idx / cfg.sample_rate_Hz
-        x, y = geometry.position(t, cfg.pitch, cfg.speed)
+        count = e1 + 1 - first
+        x, y = geometry.sample_positions(first, e1 + 1, cfg.sample_rate_Hz, cfg.pitch, cfg.speed)
         jx, jy = cfg.vibration.window(self.sx, self.sy, first, e1 + 1)
         dx = x + jx - self.rx
         dy = y + jy - self.ry
@@ -340,7 +335,7 @@ class LinkField:
             ends = np.arange(e0, e1 + 1, n, dtype=np.int64)
         hit = np.flatnonzero(averages >= cfg.threshold)
         crossing = int(ends[hit[0]]) if hit.size else None
-        return StretchResult(e0, e1, ends, averages, crossing, int(idx.size))
+        return StretchResult(e0, e1, ends, averages, crossing, int(count))
 
     def evaluate_next(self) -> StretchResult:
         e0, e1 = self.pieces[self.next_piece]
@@ -423,7 +418,9 @@ class Recorder:
     def emit(self, terminal: int, event: str, t: float, **facts: Any) -> None:
         if self.out is None:
             return
-        power = self.cfg.transmit_power_W if self.transmitting and terminal in self.scanning else 0.0
+        power = (
+            self.cfg.transmit_power_W if self.transmitting and terminal in self.scanning else 0.0
+        )
         if event in ("field_end", "reset_start", "reset_end", "acquired"):
             power = 0.0
         self.out.emit(
@@ -449,9 +446,7 @@ class _FieldState:
     winner: LinkField | None = None
 
 
-def _detector(
-    env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: simpy.Event
-) -> Any:
+def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: simpy.Event) -> Any:
     """Jump from stretch to stretch; fire ``acquired`` at the first valid crossing."""
     fs = lf.cfg.sample_rate_Hz
     t0 = env.now
@@ -498,8 +493,13 @@ def _mission(
         links = [LinkField(cfg, trial, fld, link) for link in cfg.links]
         for lf in links:
             rec.emit(
-                lf.link, "field_start", env.now, link=lf.link, rho_rad=lf.rho,
-                theta_rad=lf.theta, in_fov=lf.in_fov,
+                lf.link,
+                "field_start",
+                env.now,
+                link=lf.link,
+                rho_rad=lf.rho,
+                theta_rad=lf.theta,
+                in_fov=lf.in_fov,
             )
         acquired = env.event()
         procs = [env.process(_detector(env, lf, rec, acquired)) for lf in links]
@@ -529,8 +529,14 @@ def _mission(
         rec.transmitting = False
         for lf in links:
             rec.emit(
-                lf.link, "field_end", t_end, link=lf.link, rho_rad=lf.rho, in_fov=lf.in_fov,
-                snr_ok=lf.snr_ok, samples=lf.samples,
+                lf.link,
+                "field_end",
+                t_end,
+                link=lf.link,
+                rho_rad=lf.rho,
+                in_fov=lf.in_fov,
+                snr_ok=lf.snr_ok,
+                samples=lf.samples,
             )
         if winner is not None:
             rec.emit(winner.detector_terminal, "acquired", t_end, link=winner.link)
@@ -549,8 +555,14 @@ def _mission(
         if hopeless or fld + 1 >= cfg.max_fields:
             # a persistent pointing error outside every stretch is never found
             result.update(
-                time_s=t_end, fields=fld + 1, resets=fld, winner=0, samples=samples,
-                fov_fields=fov_fields, fov_ok=fov_ok, field=fld,
+                time_s=t_end,
+                fields=fld + 1,
+                resets=fld,
+                winner=0,
+                samples=samples,
+                fov_fields=fov_fields,
+                fov_ok=fov_ok,
+                field=fld,
             )
             return
         for k in cfg.links:

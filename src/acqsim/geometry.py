@@ -56,6 +56,7 @@ closest-approach distances are good to ~1e-18 rad and the times to ~1e-11 s
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -74,6 +75,7 @@ __all__ = [
     "find_passes",
     "intervals_within",
     "position",
+    "sample_positions",
     "theta_of_arc",
 ]
 
@@ -755,3 +757,82 @@ def intervals_within(
         else:
             merged.append((p.t_enter, p.t_exit))
     return merged
+
+
+# --------------------------------------------------------------------------- #
+# detector-rate trajectory
+# --------------------------------------------------------------------------- #
+NODE_SAMPLES = 50
+"""Detector samples per interpolation node of :func:`sample_positions`."""
+_NODE_BATCH = 64
+
+
+@functools.lru_cache(maxsize=8)
+def _hermite_basis(g: int) -> FloatArray:
+    u = np.arange(g, dtype=np.float64) / g
+    u2, u3 = u * u, u * u * u
+    return np.ascontiguousarray(
+        np.stack([2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, -2 * u3 + 3 * u2, u3 - u2], axis=1)
+    )
+
+
+def sample_positions(
+    n0: int, n1: int, sample_rate: float, pitch: float, speed: float, node: int = NODE_SAMPLES
+) -> tuple[FloatArray, FloatArray]:
+    """Nominal beam direction at detector samples ``n0 .. n1-1`` (sample n at t = n/f_s).
+
+    The exact position and velocity (from :func:`theta_of_arc`) are computed
+    at nodes every ``node`` samples, on a grid anchored at the field start,
+    and joined by cubic Hermite interpolation; a sample's value therefore does
+    not depend on the range it is requested in (elementwise arithmetic only).
+    The interpolation error is below ``h^4/384 max|P''''|`` with ``h = node/f_s``,
+    i.e. ``v^4 h^4 / (384 R^3)`` for a local radius of curvature ``R``: about
+    1e-20 rad for Table 1 (at least 1e-15 rad within a pitch of the centre).
+
+    Parameters
+    ----------
+    n0, n1 : int
+        Sample indices from the field start, ``0 <= n0 <= n1``.
+    sample_rate : float
+        Detector sample rate f_s (Hz).
+    pitch, speed : float
+        Spiral pitch d (rad) and path speed v (rad/s).
+    node : int, default 50
+        Samples per interpolation node.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        x and y of the beam direction (rad).
+    """
+    if not 0 <= n0 <= n1:
+        raise ValueError(f"sample_positions: need 0 <= n0 <= n1, got {n0}, {n1}")
+    if n1 == n0:
+        return np.zeros(0), np.zeros(0)
+    g = int(node)
+    k0, k1 = n0 // g, (n1 - 1) // g + 1  # nodes k0 .. k1 (inclusive) bracket the range
+    t = np.arange(k0, k1 + 1, dtype=np.float64) * (g / sample_rate)
+    theta = theta_of_arc(speed * t, pitch)
+    c, s = np.cos(theta), np.sin(theta)
+    a = pitch / _TWO_PI
+    px, py = a * theta * c, a * theta * s
+    norm = (speed * g / sample_rate) / np.sqrt(1.0 + theta * theta)  # h v / |dP/dθ| * a
+    vx, vy = norm * (c - theta * s), norm * (s + theta * c)
+    basis = _hermite_basis(g)  # (g, 4)
+    # nodes in fixed batches of _NODE_BATCH anchored at node 0: every product has
+    # the same shape, so a sample is computed by the same arithmetic in any range
+    kb0 = k0 // _NODE_BATCH * _NODE_BATCH
+    kb1 = -(-k1 // _NODE_BATCH) * _NODE_BATCH  # exclusive end, >= k1
+    lo = k0 - kb0
+    out = []
+    for p, v in ((px, vx), (py, vy)):
+        coef = np.zeros((4, kb1 - kb0 + 1))
+        coef[0, lo : lo + p.size] = p
+        coef[1, lo : lo + v.size] = v
+        coef[2, lo : lo + p.size - 1] = p[1:]
+        coef[3, lo : lo + v.size - 1] = v[1:]
+        coef = coef[:, :-1].reshape(4, -1, _NODE_BATCH).transpose(1, 0, 2)  # (nb, 4, batch)
+        grid = np.matmul(basis, coef)  # (nb, g, batch)
+        flat = grid.transpose(0, 2, 1).reshape(-1)
+        out.append(flat[n0 - kb0 * g : n1 - kb0 * g])
+    return out[0], out[1]

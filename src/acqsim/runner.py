@@ -145,7 +145,9 @@ class RunResult:
         return float(self.trials["fov_snr_ok"].sum() / n) if n else math.nan
 
 
-def _manifest(scenario: Scenario, seed: int, trials: int, shard: int, sampling: str) -> dict[str, Any]:
+def _manifest(
+    scenario: Scenario, seed: int, trials: int, shard: int, sampling: str
+) -> dict[str, Any]:
     return {
         "scenario_hash": scenario.content_hash,
         "scenario": scenario.values,

@@ -161,9 +161,9 @@ def eta_opt_stare(ea_h: float) -> float:
     def f(eta: float) -> float:
         return math.expm1(eta) - eta - ea_h
 
-    hi = max(1.0, math.log1p(ea_h) + 2.0)
+    hi = math.log1p(ea_h) + 5.0  # e^hi - hi - 1 > E^_a there
     while f(hi) < 0.0:
-        hi *= 2.0
+        hi += 5.0
     return float(optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
 
 
@@ -183,12 +183,15 @@ def eta_opt_dual(ea_h: float, p_v: float) -> float:
     def f(eta: float) -> float:
         # G e^{-eta}, same root, no overflow
         return (
-            math.exp(eta) * (2.0 - p_v) - 2.0 * (eta - p_v * eta + ea_h + 1.0) + p_v * math.exp(-eta)
+            math.exp(eta) * (2.0 - p_v)
+            - 2.0 * (eta - p_v * eta + ea_h + 1.0)
+            + p_v * math.exp(-eta)
         )
 
-    hi = ea_h + 1.0
+    # G changes sign before eta = E^_a + 1 (Sec. 4.2) and before ln(2 E^_a + 2) + 1
+    hi = min(ea_h + 1.0, math.log(2.0 * ea_h + 2.0) + 1.0)
     while f(hi) <= 0.0:
-        hi *= 2.0
+        hi += 1.0
     return float(optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
 
 
@@ -324,7 +327,9 @@ def optimum(scenario: Scenario) -> dict[str, Any]:
     ):
         if math.isfinite(exact):
             u_opt = scenario.kappa * math.sqrt(2.0 * exact)
-            pt = model_point(scenario, pitch=d_opt, coverage=0.5, fou=u_opt, omega=omega)
+            # E_a = 0 puts the optimum at U -> 0, where E_M has a finite limit
+            u_eval = max(u_opt, scenario.kappa * 1e-6)
+            pt = model_point(scenario, pitch=d_opt, coverage=0.5, fou=u_eval, omega=omega)
             energy = pt.stare_energy_J if mode == "scan_stare" else pt.dual_energy_J
         else:
             u_opt = math.inf
@@ -380,17 +385,31 @@ def optimize_numeric(scenario: Scenario) -> dict[str, Any]:
     d0 = analytic["spiral_pitch_urad"] * 1e-6
     k = scenario.kappa
     result: dict[str, Any] = {"analytic": analytic, "numeric": {}}
-    bounds = [(math.log(0.05 * d0), math.log(20 * d0)), (0.01, 0.5), (math.log(0.05 * k), math.log(5 * k))]
+    bounds = [
+        (math.log(0.05 * d0), math.log(20 * d0)),
+        (0.01, 0.5),
+        (math.log(0.05 * k), math.log(5 * k)),
+    ]
     for mode, key in (("scan-stare", "scan_stare"), ("dual-scan", "dual_scan")):
 
         def f(x: np.ndarray[Any, Any], mode: str = mode) -> float:
-            return math.log(mode_energy(scenario, mode, math.exp(x[0]), float(x[1]), math.exp(x[2])))
+            return math.log(
+                mode_energy(scenario, mode, math.exp(x[0]), float(x[1]), math.exp(x[2]))
+            )
 
         best: Any = None
-        for start in ((math.log(d0), 0.3, math.log(1.3 * k)), (math.log(2 * d0), 0.2, math.log(0.7 * k)),
-                      (math.log(0.5 * d0), 0.45, math.log(2.0 * k))):
-            res = optimize.minimize(f, np.array(start), method="L-BFGS-B", bounds=bounds,
-                                    options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 2000})
+        for start in (
+            (math.log(d0), 0.3, math.log(1.3 * k)),
+            (math.log(2 * d0), 0.2, math.log(0.7 * k)),
+            (math.log(0.5 * d0), 0.45, math.log(2.0 * k)),
+        ):
+            res = optimize.minimize(
+                f,
+                np.array(start),
+                method="L-BFGS-B",
+                bounds=bounds,
+                options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 2000},
+            )
             if best is None or res.fun < best.fun:
                 best = res
         d_n, tau_n, u_n = math.exp(best.x[0]), float(best.x[1]), math.exp(best.x[2])
