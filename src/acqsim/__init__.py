@@ -12,8 +12,8 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
-from acqsim.scenario import Scenario, ScenarioError, load_scenario  # noqa: E402
-from acqsim.theory import predict  # noqa: E402
+from acqsim.scenario import Scenario, ScenarioError, load_scenario
+from acqsim.theory import predict
 
 
 def run(*args: object, **kwargs: object) -> object:

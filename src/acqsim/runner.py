@@ -379,7 +379,8 @@ def _execute_dask(
     dask: str | Any,
 ) -> Iterator[tuple[tuple[int, int], list[dict[str, Any]]]]:
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError:
         raise InputError(
             "--dask: the dask extra is not installed (pip install 'acqsim[dask]')"
