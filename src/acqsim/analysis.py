@@ -70,6 +70,7 @@ __all__ = [
     "load_sweep",
     "mean_interval",
     "report_figure",
+    "summary_row",
     "sweep",
     "sweep_figure",
     "wilson_interval",
@@ -578,7 +579,7 @@ def load_sweep(path: str | Path) -> dict[str, Any]:
     return desc
 
 
-def _row(a: RunAnalysis) -> dict[str, Any]:
+def summary_row(a: RunAnalysis) -> dict[str, Any]:
     s = a.summary
     e, t, p = s["energy_J"], s["time_s"], s["P_SNR"]
     return {
@@ -646,7 +647,7 @@ def analyze_sweep(path: str | Path, *, skip_bad: bool = False) -> SweepAnalysis:
         else:
             a = analyze_log(load_run(pdir, skip_bad=skip_bad))
             skipped.extend(a.skipped)
-            row.update(_row(a))
+            row.update(summary_row(a))
             analyses.append(a)
         rows.append(row)
     table = pd.DataFrame(rows)
