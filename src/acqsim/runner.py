@@ -7,20 +7,30 @@ keyed by (seed, trial, ...), so a trial's result does not depend on which
 worker ran it, in which shard, or with which other trials. Shards are written
 atomically (temporary name, then rename); running again into the same
 directory with the same manifest resumes, running only the missing shards.
+
+Executors: in this process (one worker), local worker processes
+(:class:`concurrent.futures.ProcessPoolExecutor` on a ``forkserver`` context
+that preloads this module, so a worker starts without re-importing NumPy and
+SciPy), or a Dask cluster (a scheduler address or a ``distributed.Client``).
+They run the same :func:`run_shard` on the same shard boundaries, so the
+per-trial table and the shard files are identical whichever runs them.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
+import uuid
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, cast
 
 import numpy as np
 import pandas as pd
@@ -31,7 +41,7 @@ from acqsim.errors import InputError
 from acqsim.eventlog import EventRecorder, LogError, read_events, read_metadata, write_shard
 from acqsim.scenario import Scenario, scenario_from_dict
 
-__all__ = ["RunResult", "run", "run_shard", "shard_ranges", "trial_table"]
+__all__ = ["RunResult", "run", "run_shard", "shard_ranges", "trial_table", "tune_allocator"]
 
 MANIFEST = "manifest.json"
 DEFAULT_SHARD = 25
@@ -73,6 +83,44 @@ def _summary(r: TrialResult) -> dict[str, Any]:
     }
 
 
+# glibc mallopt parameters
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+_ALLOCATOR_TUNED = False
+
+
+def tune_allocator() -> bool:
+    """Keep the detector's piece-sized arrays in the heap between pieces (glibc only).
+
+    A piece of a stretch allocates a dozen arrays of about 2 MB. Above
+    glibc's mmap threshold each is a fresh mapping, returned on free, so
+    every piece pays page faults for all its samples again (about a quarter
+    of a trial's time, more with several processes faulting at once). Raising
+    the mmap and trim thresholds keeps that memory for reuse; results are
+    unchanged. Done once per process (in-process runs, pool and Dask
+    workers); ``ACQSIM_MALLOC_TUNING=0`` turns it off. Returns whether the
+    allocator is tuned.
+    """
+    global _ALLOCATOR_TUNED
+    if _ALLOCATOR_TUNED:
+        return True
+    if os.environ.get("ACQSIM_MALLOC_TUNING", "1") == "0" or not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):  # not glibc
+        return False
+    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+    mallopt.restype = ctypes.c_int
+    ok = bool(
+        mallopt(_M_MMAP_THRESHOLD, 32 << 20) == 1  # glibc's maximum on 64-bit
+        and mallopt(_M_TRIM_THRESHOLD, 512 << 20) == 1
+        and mallopt(_M_TOP_PAD, 16 << 20) == 1
+    )
+    _ALLOCATOR_TUNED = ok
+    return ok
+
+
 def run_shard(
     scenario_values: dict[str, Any],
     sampling: str,
@@ -80,16 +128,36 @@ def run_shard(
     start: int,
     stop: int,
     out_dir: str | None,
+    progress: Callable[[int], None] | None = None,
+    config: EngineConfig | None = None,
 ) -> list[dict[str, Any]]:
     """Simulate trials [start, stop) and write their shard (if ``out_dir``).
 
     Takes plain data (picklable) so it runs the same in-process, in a worker
-    process or on a Dask worker.
+    process or on a Dask worker. ``progress`` (in-process only) is called
+    with 1 after every trial. ``config``, the engine configuration derived
+    from these values (as :func:`run` has it), spares a fresh worker the
+    derivation (the skip radius's bound costs about a second the first time
+    in a process); it must match ``sampling`` and ``seed``.
     """
+    tune_allocator()
     scenario = scenario_from_dict(scenario_values)
-    cfg = EngineConfig.from_scenario(scenario, sampling=sampling, seed=seed)
+    if config is None:
+        cfg = EngineConfig.from_scenario(scenario, sampling=sampling, seed=seed)
+    elif (
+        config.sampling != sampling
+        or config.seed != seed
+        or config.scenario.values != scenario.values
+    ):
+        raise ValueError("run_shard: config does not match the scenario, sampling and seed")
+    else:
+        cfg = config
     recorder = EventRecorder() if out_dir is not None else None
-    rows = [_summary(simulate_trial(cfg, t, recorder)) for t in range(start, stop)]
+    rows = []
+    for t in range(start, stop):
+        rows.append(_summary(simulate_trial(cfg, t, recorder)))
+        if progress is not None:
+            progress(1)
     if out_dir is not None and recorder is not None:
         write_shard(
             Path(out_dir) / shard_name(start, stop),
@@ -138,6 +206,7 @@ class RunResult:
     wall_s: float
     shards_run: int
     shards_reused: int
+    cpu_s: float = math.nan  # CPU seconds the shards run here took (all workers)
 
     @property
     def p_snr(self) -> float:
@@ -227,31 +296,55 @@ def summaries_from_events(events: pd.DataFrame, fou: float) -> pd.DataFrame:
     return table[list(TRIAL_COLUMNS)]
 
 
-def _progress(total: int, quiet: bool) -> Any:
+class _Progress:
+    """A rich progress bar on standard error: trials done, trials/s, elapsed, ETA.
+
+    Shown only on a terminal and unless ``quiet``. The rate counts the trials
+    run by this call (shards reused from an earlier run are not work done now).
+    """
+
+    def __init__(self, total: int, done: int) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.t0 = time.perf_counter()
+        self.done = done
+        self.ran = 0
+        self.bar = Progress(
+            TextColumn("[bold]trials"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        )
+        self.task = self.bar.add_task("trials", total=total, completed=done, rate="")
+        self.bar.start()
+
+    def advance(self, trials: int) -> None:
+        self.done += trials
+        self.ran += trials
+        rate = self.ran / max(time.perf_counter() - self.t0, 1e-9)
+        self.bar.update(self.task, completed=self.done, rate=f"{rate:.1f}/s")
+
+    def stop(self) -> None:
+        self.bar.stop()
+
+
+def _progress(total: int, done: int, quiet: bool) -> _Progress | None:
     if quiet or not sys.stderr.isatty():
         return None
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    prog = Progress(
-        TextColumn("[bold]trials"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]}"),
-        TimeElapsedColumn(),
-        TextColumn("eta"),
-        TimeRemainingColumn(),
-        transient=True,
-    )
-    prog.start()
-    prog.add_task("trials", total=total, rate="")
-    return prog
+    return _Progress(total, done)
 
 
 def run(
@@ -307,24 +400,20 @@ def run(
     todo = [r for r in ranges if r not in done]
     values = scenario.values
     out_str = None if out_path is None else str(out_path)
-    prog = _progress(n, quiet)
-    finished = sum(b - a for a, b in done)
-    if prog is not None:
-        prog.update(0, completed=finished)
-
-    def tick(a: int, b: int) -> None:
-        nonlocal finished
-        finished += b - a
-        if prog is not None:
-            rate = finished / max(time.perf_counter() - t_start, 1e-9)
-            prog.update(0, completed=finished, rate=f"{rate:.1f}/s")
-        if on_shard is not None:
-            on_shard(a, b)
-
+    prog = _progress(n, sum(b - a for a, b in done), quiet)
+    # in this process the bar moves trial by trial, otherwise shard by shard
+    local = _in_process(todo, workers, dask)
+    cpu_s = 0.0
+    per_trial = prog.advance if prog is not None and local else None
     try:
-        for (a, b), rows in _execute(todo, values, sampling, seed, out_str, workers, dask):
+        shards = _execute(todo, values, cfg, out_str, workers, dask, per_trial)
+        for (a, b), rows, cpu in shards:
             done[(a, b)] = pd.DataFrame(rows, columns=list(TRIAL_COLUMNS))
-            tick(a, b)
+            cpu_s += cpu
+            if prog is not None and not local:
+                prog.advance(b - a)
+            if on_shard is not None:
+                on_shard(a, b)
     finally:
         if prog is not None:
             prog.stop()
@@ -337,66 +426,123 @@ def run(
         wall_s=time.perf_counter() - t_start,
         shards_run=len(todo),
         shards_reused=len(ranges) - len(todo),
+        cpu_s=cpu_s,
     )
+
+
+def _worker_count(workers: int | None) -> int:
+    return (os.cpu_count() or 1) if workers is None else max(1, int(workers))
+
+
+def _in_process(todo: list[tuple[int, int]], workers: int | None, dask: object) -> bool:
+    return dask is None and (_worker_count(workers) == 1 or len(todo) == 1)
+
+
+Shard = tuple[tuple[int, int], list[dict[str, Any]], float]
+
+
+def _timed_shard(
+    values: dict[str, Any],
+    start: int,
+    stop: int,
+    out: str | None,
+    cfg: EngineConfig,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[list[dict[str, Any]], float]:
+    """:func:`run_shard` and the CPU time it took (of its thread: Dask workers have several)."""
+    c0 = time.thread_time()
+    rows = run_shard(values, cfg.sampling, cfg.seed, start, stop, out, progress, cfg)
+    return rows, time.thread_time() - c0
 
 
 def _execute(
     todo: list[tuple[int, int]],
     values: dict[str, Any],
-    sampling: str,
-    seed: int,
+    cfg: EngineConfig,
     out: str | None,
     workers: int | None,
     dask: str | Any | None,
-) -> Iterator[tuple[tuple[int, int], list[dict[str, Any]]]]:
+    progress: Callable[[int], None] | None = None,
+) -> Iterator[Shard]:
+    """Run the shards; yields (range, rows, CPU s) as shards finish (in any order)."""
     if not todo:
         return
     if dask is not None:
-        yield from _execute_dask(todo, values, sampling, seed, out, dask)
+        yield from _execute_dask(todo, values, cfg, out, dask)
         return
-    nworkers = (os.cpu_count() or 1) if workers is None else max(1, int(workers))
-    if nworkers == 1 or len(todo) == 1:
+    if _in_process(todo, workers, dask):
         for a, b in todo:
-            yield (a, b), run_shard(values, sampling, seed, a, b, out)
+            yield ((a, b), *_timed_shard(values, a, b, out, cfg, progress))
         return
     import multiprocessing as mp
 
     ctx = mp.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=min(nworkers, len(todo)), mp_context=ctx) as pool:
-        futures: dict[Future[list[dict[str, Any]]], tuple[int, int]] = {
-            pool.submit(run_shard, values, sampling, seed, a, b, out): (a, b) for a, b in todo
+    # workers fork from a server that has imported the runner (and NumPy, SciPy,
+    # pandas, pyarrow) once; a no-op if this process's server already runs
+    ctx.set_forkserver_preload([__name__])
+    pool = ProcessPoolExecutor(max_workers=min(_worker_count(workers), len(todo)), mp_context=ctx)
+    try:
+        futures: dict[Future[tuple[list[dict[str, Any]], float]], tuple[int, int]] = {
+            pool.submit(_timed_shard, values, a, b, out, cfg): (a, b) for a, b in todo
         }
         for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+            yield (futures[fut], *fut.result())
+    finally:
+        # on an error or an interrupt, drop the shards not yet started
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _DaskFuture(Protocol):
+    def result(self) -> Any: ...
+
+
+class _DaskClient(Protocol):
+    def submit(self, func: Callable[..., Any], *args: Any, **kwargs: Any) -> _DaskFuture: ...
+
+    def close(self) -> Any: ...
 
 
 def _execute_dask(
     todo: list[tuple[int, int]],
     values: dict[str, Any],
-    sampling: str,
-    seed: int,
+    cfg: EngineConfig,
     out: str | None,
     dask: str | Any,
-) -> Iterator[tuple[tuple[int, int], list[dict[str, Any]]]]:
+) -> Iterator[Shard]:
+    """Run the shards on a Dask cluster (``dask``: scheduler address or Client).
+
+    With ``out`` set, every worker writes its shards into that directory, so
+    it must be on a file system the workers share with this process.
+    """
     try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
+        import distributed
     except ImportError:
         raise InputError(
             "--dask: the dask extra is not installed (pip install 'acqsim[dask]')"
         ) from None
+    # distributed is not fully typed: go through the protocols above
+    client_cls: Callable[..., _DaskClient] = distributed.Client
+    completed: Callable[[Iterable[_DaskFuture]], Iterator[_DaskFuture]] = distributed.as_completed
     own = isinstance(dask, str)
+    if own:
+        try:
+            client = client_cls(dask, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"--dask {dask}: cannot reach the scheduler ({exc})") from None
+        except ValueError as exc:  # a malformed address
+            raise InputError(f"--dask {dask}: not a scheduler address ({exc})") from None
+    else:
+        client = cast(_DaskClient, dask)
+    tag = uuid.uuid4().hex[:12]  # task names unique to this run, shown on the dashboard
+    futures: dict[_DaskFuture, tuple[int, int]] = {}
     try:
-        client = Client(dask, timeout="10s") if own else dask
-    except (OSError, TimeoutError) as exc:
-        raise InputError(f"--dask {dask}: cannot reach the scheduler ({exc})") from None
-    try:
-        futures = {
-            client.submit(run_shard, values, sampling, seed, a, b, out, pure=False): (a, b)
-            for a, b in todo
-        }
-        for fut in dask_completed(list(futures)):
-            yield futures[fut], fut.result()
+        for a, b in todo:
+            key = f"acqsim-shard-{a}-{b}-{tag}"
+            fut = client.submit(_timed_shard, values, a, b, out, cfg, key=key, pure=False)
+            futures[fut] = (a, b)
+        for fut in completed(list(futures)):
+            rows, cpu = fut.result()
+            yield futures[fut], rows, cpu
     finally:
         if own:
             client.close()
