@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -63,15 +64,16 @@ def test_event_order_and_energy_bookkeeping(mode: str) -> None:
     for trial, ev in df.groupby("trial"):
         res = results[int(trial)]
         assert ev["event"].iloc[-1] == "acquired"
-        assert (np.diff(ev["energy_J"].to_numpy()) >= -1e-12).all() or True
         total = 0.0
         for term in cfg.links:
-            mine = ev[(ev["terminal"] == term) & ev["event"].isin(
-                ["field_start", "field_end", "reset_start", "reset_end"])]
+            mine = ev[
+                (ev["terminal"] == term)
+                & ev["event"].isin(["field_start", "field_end", "reset_start", "reset_end"])
+            ]
             seq = mine["event"].tolist()
             # field_start, field_end, (reset_start, reset_end, field_start, field_end)*
             assert seq[0] == "field_start" and seq[-1] == "field_end"
-            for a, b in zip(seq, seq[1:], strict=False):
+            for a, b in itertools.pairwise(seq):
                 assert (a, b) in {
                     ("field_start", "field_end"),
                     ("field_end", "reset_start"),
@@ -99,7 +101,9 @@ def test_event_order_and_energy_bookkeeping(mode: str) -> None:
 
 def test_dual_scan_race_stops_both() -> None:
     """In dual-scan the first acquisition ends the field of both terminals at the same instant."""
-    sc = scenario(MEDIUM, **{k.replace(".", "__"): v for k, v in SMALL.items()}, mission__mode="dual-scan")
+    sc = scenario(
+        MEDIUM, **{k.replace(".", "__"): v for k, v in SMALL.items()}, mission__mode="dual-scan"
+    )
     cfg = EngineConfig.from_scenario(sc, seed=5)
     df, results = events_of(cfg, range(20))
     winners = set()
@@ -109,7 +113,9 @@ def test_dual_scan_race_stops_both() -> None:
         assert len(ends) == 2 and ends["t_s"].nunique() == 1
         acq = ev[ev["event"] == "acquired"]
         winners.add(int(acq["terminal"].iloc[0]))
-        det = ev[(ev["event"] == "detect") & (ev["field"] == last_field) & ev["in_fov"].astype(bool)]
+        det = ev[
+            (ev["event"] == "detect") & (ev["field"] == last_field) & ev["in_fov"].astype(bool)
+        ]
         assert det["t_s"].min() == pytest.approx(acq["t_s"].iloc[0])
         assert results[int(trial)].winner == int(acq["terminal"].iloc[0])
     assert winners == {1, 2}  # both terminals win some races
@@ -159,8 +165,12 @@ def test_forced_detection_at_known_time(cross_track_frac: float) -> None:
 
 def test_receiver_beyond_reach_is_never_found_with_persistent_error() -> None:
     """redraw_each_field = false and a receiver outside U + reach: the trial ends unacquired."""
-    sc = scenario(MEDIUM, pointing__redraw_each_field=False, vibration__std_urad=0.0,
-                  turbulence__rytov_variance=0.0)
+    sc = scenario(
+        MEDIUM,
+        pointing__redraw_each_field=False,
+        vibration__std_urad=0.0,
+        turbulence__rytov_variance=0.0,
+    )
     cfg = EngineConfig.from_scenario(sc, force_receiver=(sc.fou * 1.5, 0.3))
     res = simulate_trial(cfg, 0)
     assert not res.acquired and res.fields == 1
@@ -228,4 +238,7 @@ def test_skip_bound_stress_near_threshold(averaging: str, mode: str) -> None:
     ok_f = ef[ef["event"] == "field_end"]["snr_ok"].to_numpy()
     assert np.array_equal(ok_w, ok_f)
     assert 0.2 < ok_f.mean() < 0.98  # near the threshold: crossings are marginal
-    assert ew[ew["event"] == "field_end"]["samples"].sum() < ef[ef["event"] == "field_end"]["samples"].sum()
+    assert (
+        ew[ew["event"] == "field_end"]["samples"].sum()
+        < ef[ef["event"] == "field_end"]["samples"].sum()
+    )

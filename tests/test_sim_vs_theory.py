@@ -81,7 +81,10 @@ def p_snr_of(results: list[TrialResult]) -> float:
 
 
 def trial_counts(base: int) -> list[Any]:
-    return [pytest.param(base, id=f"n{base}"), pytest.param(10 * base, id=f"n{10 * base}", marks=pytest.mark.slow)]
+    return [
+        pytest.param(base, id=f"n{base}"),
+        pytest.param(10 * base, id=f"n{10 * base}", marks=pytest.mark.slow),
+    ]
 
 
 # ------------------------------------------------------------ sharp limit ---
@@ -90,7 +93,9 @@ def trial_counts(base: int) -> list[Any]:
 @pytest.mark.parametrize("trials", trial_counts(1500))
 @pytest.mark.parametrize("mode", ["scan-stare", "dual-scan"])
 @pytest.mark.parametrize("point", list(POINTS))
-def test_sharp_threshold_limit(point: str, mode: str, trials: int, capsys: pytest.CaptureFixture[str]) -> None:
+def test_sharp_threshold_limit(
+    point: str, mode: str, trials: int, capsys: pytest.CaptureFixture[str]
+) -> None:
     """E_M (eq. 19) / E~_M (eq. 34) and T_M / T~_M within 3 SEM + 0.5 %."""
     sc = load_scenario(MEDIUM, {**SHARP, **POINTS[point], "mission.mode": mode})
     res = simulate(sc, trials, seed=101)
@@ -99,14 +104,22 @@ def test_sharp_threshold_limit(point: str, mode: str, trials: int, capsys: pytes
     energy = np.array([r.energy_J for r in res])
     time = np.array([r.time_s for r in res])
     lines = [
-        check(f"{point} {mode} energy", energy, pt.stare_energy_J if stare else pt.dual_energy_J, 0.005),
+        check(
+            f"{point} {mode} energy",
+            energy,
+            pt.stare_energy_J if stare else pt.dual_energy_J,
+            0.005,
+        ),
         check(f"{point} {mode} time", time, pt.stare_time_s if stare else pt.dual_time_s, 0.005),
     ]
     # P_SNR = 2 tau up to the FOU edge: receivers within d/2 outside the last arm are missed
     # (a shell of mean width d/8), about f_rho(U) d / (8 P_U) of the fields
     edge = sc.fou / sc.kappa**2 * math.exp(-pt.eta) * sc.pitch / 8 / pt.p_u
     psnr = p_snr_of(res)
-    assert abs(psnr - pt.p_snr) < 2 * edge + 4 * math.sqrt(pt.p_snr * (1 - min(pt.p_snr, 0.999)) / trials) + 0.01
+    assert (
+        abs(psnr - pt.p_snr)
+        < 2 * edge + 4 * math.sqrt(pt.p_snr * (1 - min(pt.p_snr, 0.999)) / trials) + 0.01
+    )
     with capsys.disabled():
         print("\n" + "\n".join(lines) + f"\n  P_SNR {psnr:.4f} vs 2 tau = {pt.p_snr:.4f}")
 
@@ -132,13 +145,19 @@ def test_dual_scan_takes_about_half_the_time(trials: int) -> None:
 REALISTIC = {
     "table1-medium": (MEDIUM, {}, 240),
     "table1-weak": (WEAK, {}, 400),
-    "weak-v20": (WEAK, {"scan.speed_urad_per_s": 20.0, "detector.snr_window_s": 0.5, "scan.fou_mrad": 1.0}, 400),
+    "weak-v20": (
+        WEAK,
+        {"scan.speed_urad_per_s": 20.0, "detector.snr_window_s": 0.5, "scan.fou_mrad": 1.0},
+        400,
+    ),
 }
 
 
 @pytest.mark.parametrize("point", list(REALISTIC))
 @pytest.mark.parametrize("mode", ["scan-stare", "dual-scan"])
-@pytest.mark.parametrize("scale", [pytest.param(1, id="x1"), pytest.param(10, id="x10", marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "scale", [pytest.param(1, id="x1"), pytest.param(10, id="x10", marks=pytest.mark.slow)]
+)
 def test_realistic_noise_with_simulated_p_snr(
     point: str, mode: str, scale: int, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -158,8 +177,18 @@ def test_realistic_noise_with_simulated_p_snr(
     time = np.array([r.time_s for r in res])
     e_raw = pt.stare_energy_J if stare else pt.dual_energy_J
     lines = [
-        check(f"{point} {mode} energy (P_SNR sim)", energy, pc.stare_energy_J if stare else pc.dual_energy_J, 0.015),
-        check(f"{point} {mode} time (P_SNR sim)", time, pc.stare_time_s if stare else pc.dual_time_s, 0.015),
+        check(
+            f"{point} {mode} energy (P_SNR sim)",
+            energy,
+            pc.stare_energy_J if stare else pc.dual_energy_J,
+            0.015,
+        ),
+        check(
+            f"{point} {mode} time (P_SNR sim)",
+            time,
+            pc.stare_time_s if stare else pc.dual_time_s,
+            0.015,
+        ),
         f"  raw: sim energy vs E_M {(energy.mean() - e_raw) / e_raw:+.2%}; P_SNR {psnr:.4f} vs 2 tau = {pt.p_snr}"
         f" (epsilon = {sc.epsilon:.2f})",
     ]

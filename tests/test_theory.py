@@ -259,17 +259,23 @@ def test_fits_against_exact_roots(capsys: pytest.CaptureFixture[str]) -> None:
         worst["stare_u"] = max(worst["stare_u"], abs(math.sqrt(fit / exact) - 1))
         for p_v in np.linspace(0.1, 0.99, 30):
             e_a = ea_h * (1 - p_v)  # C = 1: E^_a = E_a / (C (1 - P_V)) at d_opt, tau = 1/2
-            ratio = theory.stare_energy(fit, p_v, 1.0, e_a) / theory.stare_energy(exact, p_v, 1.0, e_a)
+            ratio = theory.stare_energy(fit, p_v, 1.0, e_a) / theory.stare_energy(
+                exact, p_v, 1.0, e_a
+            )
             worst["stare_e"] = max(worst["stare_e"], ratio - 1)
             ex_d = theory.eta_opt_dual(ea_h, p_v)
             fit_d = theory.eta_opt_dual_fit(ea_h, p_v)
             assert fit_d is not None
             key = "dual_u_high" if ea_h > 1 else "dual_u_low"
             worst[key] = max(worst[key], abs(math.sqrt(fit_d / ex_d) - 1))
-            ratio = theory.dual_energy(fit_d, p_v, 1.0, e_a) / theory.dual_energy(ex_d, p_v, 1.0, e_a)
+            ratio = theory.dual_energy(fit_d, p_v, 1.0, e_a) / theory.dual_energy(
+                ex_d, p_v, 1.0, e_a
+            )
             worst["dual_e"] = max(worst["dual_e"], ratio - 1)
     with capsys.disabled():
-        print("\nworst relative error of the paper's fits:", {k: f"{v:.3%}" for k, v in worst.items()})
+        print(
+            "\nworst relative error of the paper's fits:", {k: f"{v:.3%}" for k, v in worst.items()}
+        )
     assert worst["stare_u"] < 0.01
     assert worst["stare_e"] < 1e-5
     assert worst["dual_u_high"] < 0.01

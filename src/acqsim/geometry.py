@@ -831,8 +831,8 @@ def sample_positions(
         coef[1, lo : lo + v.size] = v
         coef[2, lo : lo + p.size - 1] = p[1:]
         coef[3, lo : lo + v.size - 1] = v[1:]
-        coef = coef[:, :-1].reshape(4, -1, _NODE_BATCH).transpose(1, 0, 2)  # (nb, 4, batch)
-        grid = np.matmul(basis, coef)  # (nb, g, batch)
+        batches = coef[:, :-1].reshape(4, -1, _NODE_BATCH).transpose(1, 0, 2)  # (nb, 4, batch)
+        grid = np.matmul(basis, batches)  # (nb, g, batch)
         flat = grid.transpose(0, 2, 1).reshape(-1)
         out.append(flat[n0 - kb0 * g : n1 - kb0 * g])
     return out[0], out[1]
