@@ -76,6 +76,23 @@ def main() -> None:
         ax, ay = vib.window(sx, sy, n0, n0 + WINDOW)
         return snr_step(ax, ay, turb.window(st, n0, n0 + WINDOW))
 
+    # the engine's own stretch evaluation (positions + jitter + turbulence + SNR + window means)
+    from pathlib import Path
+
+    from acqsim import geometry
+    from acqsim.engine import EngineConfig, LinkField
+    from acqsim.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = EngineConfig.from_scenario(load_scenario(root / "scenarios" / "geo_ground_medium.toml"))
+    link = LinkField(cfg, trial=0, fld=0, link=1)
+
+    def engine_piece(n0: int) -> object:
+        return link.evaluate(n0 + AVERAGE - 1, n0 + WINDOW - 1)
+
+    def positions(n0: int) -> object:
+        return geometry.sample_positions(n0, n0 + WINDOW, FS, cfg.pitch, cfg.speed)
+
     result = {
         "window_samples": WINDOW,
         "repeats": REPEATS,
@@ -88,6 +105,8 @@ def main() -> None:
             ),
             "snr_step": round(median_ns_per_sample(lambda n0: snr_step(jx, jy, h)), 2),
             "total": round(median_ns_per_sample(everything), 2),
+            "positions": round(median_ns_per_sample(positions), 2),
+            "engine_evaluate": round(median_ns_per_sample(engine_piece), 2),
         },
         "vibration": {
             "upsample": vib.upsample,

@@ -96,9 +96,17 @@ class LinkBudget:
         peak = self.losses * self.aperture_m**2 / (2.0 * self.distance_m**2 * omega**2)
         return np.asarray(peak * np.exp(-2.0 * phi**2 / omega**2))
 
-    def gain_sq(self, phi2: NDArray[np.float64], omega: float) -> NDArray[np.float64]:
-        """h_t of eq. (4) from the squared pointing deviation phi^2 (rad^2), no sqrt."""
-        return np.asarray(self.peak_gain(omega) * np.exp(phi2 * (-2.0 / omega**2)))
+    def gain_sq(
+        self, phi2: NDArray[np.float64], omega: float, out: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """h_t of eq. (4) from the squared pointing deviation phi^2 (rad^2), no sqrt.
+
+        ``out`` (may be ``phi2`` itself) receives the result in place.
+        """
+        res = np.multiply(phi2, -2.0 / omega**2, out=out)
+        np.exp(res, out=res)
+        res *= self.peak_gain(omega)
+        return res
 
     def peak_gain(self, omega: float) -> float:
         """h_t(0) (-)."""
@@ -120,9 +128,20 @@ class LinkBudget:
             2.0 * transmit_power_W * self.local_oscillator_W * self.responsivity**2 / self.noise_psd
         )
 
-    def snr(self, transmit_power_W: float, h_t: ArrayLike, h_c: ArrayLike) -> NDArray[np.float64]:
-        """Instantaneous coherent SNR 2 P_t h_t h_c P_L R_r^2 / N0 (-)."""
-        return np.asarray(self.snr_per_gain(transmit_power_W) * np.asarray(h_t) * np.asarray(h_c))
+    def snr(
+        self,
+        transmit_power_W: float,
+        h_t: ArrayLike,
+        h_c: ArrayLike,
+        out: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """Instantaneous coherent SNR 2 P_t h_t h_c P_L R_r^2 / N0 (-).
+
+        ``out`` (may be ``h_t`` itself) receives the result in place.
+        """
+        res = np.multiply(h_t, h_c, out=out)
+        res *= self.snr_per_gain(transmit_power_W)
+        return np.asarray(res)
 
 
 def link_budget(scenario: Scenario) -> LinkBudget:

@@ -319,11 +319,20 @@ class LinkField:
         count = e1 + 1 - first
         x, y = geometry.sample_positions(first, e1 + 1, cfg.sample_rate_Hz, cfg.pitch, cfg.speed)
         jx, jy = cfg.vibration.window(self.sx, self.sy, first, e1 + 1)
-        dx = x + jx - self.rx
-        dy = y + jy - self.ry
-        h_t = cfg.budget.gain_sq(dx * dx + dy * dy, cfg.omega)
-        h_c = cfg.turbulence.window(self.st, first, e1 + 1)
-        snr = cfg.budget.snr(cfg.transmit_power_W, h_t, h_c)
+        # phi^2 = |nominal + jitter - receiver|^2, in place in x
+        x += jx
+        x -= self.rx
+        np.square(x, out=x)
+        y += jy
+        y -= self.ry
+        np.square(y, out=y)
+        x += y
+        h_t = cfg.budget.gain_sq(x, cfg.omega, out=x)
+        if cfg.turbulence.scintillating:
+            h_c: NDArray[np.float64] | float = cfg.turbulence.window(self.st, first, e1 + 1)
+        else:
+            h_c = cfg.turbulence.scale
+        snr = cfg.budget.snr(cfg.transmit_power_W, h_t, h_c, out=h_t)
         csum = np.empty(e1 - s0 + 2)
         csum[: first - s0 + 1] = 0.0  # samples before the field contribute nothing
         np.cumsum(snr, out=csum[first - s0 + 1 :])
