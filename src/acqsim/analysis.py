@@ -258,7 +258,6 @@ def load_run(path: str | Path, *, skip_bad: bool = False) -> RunLog:
     frames = [df for _, _, df, _ in good]
     events = pd.concat(frames, ignore_index=True)
     events = events.sort_values("trial", kind="stable").reset_index(drop=True)
-    events = events.drop_duplicates(ignore_index=True)
     expected: int | None
     if manifest is not None and isinstance(manifest.get("trials"), int):
         expected = int(manifest["trials"])
@@ -1003,8 +1002,8 @@ def summary_rows(a: RunAnalysis, fmt: Callable[[Any], str]) -> list[tuple[str, .
             "",
             fmt(s["KS"]["statistic_simulated_P_SNR"]),
         ),
-        ("consistency P_SNR sim/theory", f"{s['consistency']['P_SNR']:.2%}", "", "", ""),
-        ("consistency 1-|E-E_M|/E_M", f"{s['consistency']['energy']:.2%}", "", "", ""),
+        ("P_SNR consistency (sim/th)", f"{s['consistency']['P_SNR']:.2%}", "", "", ""),
+        ("energy consist. 1-|E-E_M|/E_M", f"{s['consistency']['energy']:.2%}", "", "", ""),
     ]
 
 
