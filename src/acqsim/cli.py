@@ -102,11 +102,20 @@ def _closed_form(fn: Callable[[Scenario], dict[str, Any]], scenario: Scenario) -
         ) from None
 
 
+def _warn(scenario: Scenario) -> None:
+    """Print the scenario's physics warnings (:mod:`acqsim.checks`), one line each."""
+    from acqsim.checks import scenario_warnings
+
+    for line in scenario_warnings(scenario, None):
+        print(f"warning: {_one_line(line)}", file=sys.stderr)
+
+
 def cmd_predict(args: argparse.Namespace) -> int:
     from acqsim.theory import predict
 
     scenario = _scenario(args)
     out = _closed_form(predict, scenario)
+    _warn(scenario)
     if args.json:
         print(dump_json(out))
         return 0
@@ -227,6 +236,14 @@ def _register_extensions() -> None:
     _EXTENSIONS.append(cli_run.register)
 
 
+def _one_line(text: str) -> str:
+    """``text`` on one line: line breaks and control characters (e.g. from a
+    quoted CSV cell or a file name) shown escaped, ``\\n``, ``\\x00``."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``acqsim`` console script."""
     if not _EXTENSIONS:
@@ -237,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         handler: Handler = args.handler
         return handler(args)
     except (ScenarioError, UsageError, InputError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

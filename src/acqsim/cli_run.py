@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import math
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -124,7 +127,73 @@ def _default_out(scenario: Any, seed: int, trials: int, sampling: str) -> Path:
     return Path("runs") / f"{stem}-{scenario.content_hash[:8]}-s{seed}-n{trials}-{sampling}"
 
 
+def check_engine_inputs(scenario: Any) -> None:
+    """Read the PSD file and build the jitter model, so that bad input ends in one line.
+
+    The engine does the same in every worker; a bad ``vibration.psd_file``
+    (missing, unreadable, a bad row) or a jitter band the polyphase filter
+    cannot hold raises :class:`InputError` naming the file or key here,
+    before the run directory is touched.
+    """
+    from acqsim.vibration import VibrationModel, from_psd_file
+
+    psd = None
+    path = scenario.psd_file
+    if path is not None:
+        where = f"(vibration.psd_file of {scenario.source})"
+        try:
+            psd = from_psd_file(path)
+        except FileNotFoundError:
+            raise InputError(f"{path}: no such file {where}") from None
+        except IsADirectoryError:
+            raise InputError(f"{path}: is a directory, not a PSD file {where}") from None
+        except UnicodeDecodeError:
+            raise InputError(f"{path}: not a UTF-8 text file {where}") from None
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read ({exc.strerror or exc}) {where}") from None
+        except (ValueError, csv.Error) as exc:
+            text = str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}"
+            raise InputError(f"{text} {where}") from None
+    try:
+        VibrationModel(
+            scenario.vibration_std,
+            scenario.vibration_bandwidth_Hz,
+            scenario.sample_rate_Hz,
+            psd=psd,
+        )
+    except ValueError as exc:
+        raise InputError(
+            f"{scenario.source}: vibration: the jitter model cannot be built "
+            f"(vibration.bandwidth_Hz, detector.sample_rate_kHz, vibration.psd_file): {exc}"
+        ) from None
+
+
+def _os_error(out: Path, exc: OSError) -> InputError:
+    """One line for an OSError met while running into ``out``."""
+    text = str(exc).strip()
+    reason = exc.strerror or (text.splitlines()[0][:200] if text else type(exc).__name__)
+    name = exc.filename
+    if name is not None:
+        target = Path(os.fsdecode(name))
+        inside = target.resolve().is_relative_to(out.resolve())
+        if not inside:
+            return InputError(f"{target}: cannot access ({reason}) while running into --out {out}")
+        reason = f"{reason}: {target.name}"
+    if isinstance(exc, PermissionError):
+        return InputError(f"--out {out}: cannot write ({reason})")
+    return InputError(f"--out {out}: write failed ({reason})")
+
+
+def print_warnings(lines: list[str]) -> None:
+    """Each finding of :func:`acqsim.checks.scenario_warnings` as one ``warning:`` line."""
+    from acqsim.cli import _one_line
+
+    for line in lines:
+        print(f"warning: {_one_line(line)}", file=sys.stderr)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    from acqsim.checks import scenario_warnings
     from acqsim.cli import _fmt, _scenario, _table, dump_json
     from acqsim.runner import DEFAULT_SHARD, run
 
@@ -132,6 +201,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     trials = args.trials or scenario.trials
     seed = args.seed if args.seed is not None else (scenario.seed or 0)
     out = Path(args.out) if args.out else _default_out(scenario, seed, trials, args.sampling)
+    check_engine_inputs(scenario)
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    print_warnings(scenario_warnings(scenario, args.sampling, workers=1 if args.dask else workers))
     try:
         result = run(
             scenario,
@@ -145,10 +217,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             overwrite=args.overwrite,
             quiet=args.quiet or args.json,
         )
-    except PermissionError as exc:
-        raise InputError(f"--out {out}: cannot write ({exc.strerror})") from None
     except OSError as exc:
-        raise InputError(f"--out {out}: write failed ({exc.strerror or exc})") from None
+        raise _os_error(out, exc) from None
     summary = run_summary(result)
     if args.json:
         print(dump_json(summary))
