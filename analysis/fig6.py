@@ -91,7 +91,7 @@ def main() -> None:
                 & (df["p_v"] == p)
                 & (df["reset_energy_J"] == e)
             ].sort_values("fou_over_kappa")
-            c.errorbar(ax, sub["fou_over_kappa"], sub, color=color, label=f"MC {label}")
+            c.errorbar(ax, sub["fou_over_kappa"] + 0.025 * i, sub, color=color, label=f"MC {label}")
             opt = optimum(c.base(t).with_overrides(overrides(1.0, p, e, mode)))[key]
             kappa_mrad = c.base(t).kappa * 1e3
             ax.axvline(opt["fou_mrad"] / kappa_mrad, color=color, ls=":", lw=1)
