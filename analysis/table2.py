@@ -72,6 +72,7 @@ def main() -> None:
             color=f"C{i}",
             label=f"ours, 1-|E-E_M|/E_M, {a}",
         )
+    ax.set_ylim(0, 105)  # the energy consistency goes below zero at large ε (see the CSV)
     ax.set_xlabel("ε = v T_stat / (τ d)")
     ax.set_ylabel("simulation consistency (%)")
     ax.grid(alpha=0.3)
