@@ -51,53 +51,35 @@ def main() -> None:
     df = c.simulate(points, out, trials, args.seed, c.workers_of(args))
     c.write_csv(df, out / "fig9.csv")
 
-    fig, ax = plt.subplots(figsize=(9, 5.5), layout="constrained")
-    ax2 = ax.twinx()
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5), layout="constrained")
     grid = np.geomspace(8.0, 330.0, 120)
-    ax.axvspan(*BEACONLESS, color="orange", alpha=0.15, label="beaconless 10–50 µrad")
-    ax.axvspan(*BEACON, color="red", alpha=0.12, label="beacon 100–300 µrad")
+    for a in (ax, ax2):
+        a.axvspan(*BEACONLESS, color="orange", alpha=0.15, label="beaconless 10–50 µrad")
+        a.axvspan(*BEACON, color="red", alpha=0.12, label="beacon 100–300 µrad")
     for i, m in enumerate(MODES):
         color = f"C{i}"
         th = [c.theory(c.base().with_overrides(overrides(w, m))) for w in grid]
-        ax.plot(
-            grid, [t["energy_J"] for t in th], "-", color=color, lw=1.4, label=f"energy, theory {m}"
-        )
+        ax.plot(grid, [t["energy_J"] for t in th], "-", color=color, lw=1.4, label=f"theory {m}")
         ax2.plot(
-            grid,
-            [t["time_s"] / 3600 for t in th],
-            "--",
-            color=color,
-            lw=1.0,
-            label=f"time, theory {m}",
+            grid, [t["time_s"] / 3600 for t in th], "-", color=color, lw=1.4, label=f"theory {m}"
         )
         sub = df[df["mode"] == m].sort_values("omega_urad")
-        c.errorbar(
-            ax, sub["omega_urad"] * (1 + 0.02 * i), sub, color=color, label=f"energy, MC {m}"
-        )
-        c.errorbar(
-            ax2,
-            sub["omega_urad"] * (1 + 0.02 * i),
-            sub,
-            "time",
-            scale=3600.0,
-            color=color,
-            fmt="s",
-            mfc="none",
-            label=f"time, MC {m}",
-        )
-    ax.set_xscale("log")
+        x = sub["omega_urad"] * (1 + 0.03 * i)
+        c.errorbar(ax, x, sub, color=color, label=f"MC {m}")
+        c.errorbar(ax2, x, sub, "time", scale=3600.0, color=color, label=f"MC {m}")
     ax.set_yscale("log")
-    ax.set_xlabel("beam divergence ω (µrad)")
     ax.set_ylabel("multi-field acquisition energy (J)")
     ax2.set_ylabel("acquisition time (h)")
     ax2.set_ylim(0, None)
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")
-    ax.grid(alpha=0.3, which="both")
-    ax.set_title(
-        f"Fig. 9 — energy and time against divergence, d = 30 µrad, τ = 1/2, "
-        f"{trials} trials a point"
+    for a, tag in ((ax, "(a) energy"), (ax2, "(b) time")):
+        a.set_xscale("log")
+        a.set_xlabel("beam divergence ω (µrad)")
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=7, loc="upper left")
+        a.set_title(tag)
+    fig.suptitle(
+        f"Fig. 9 — against divergence, d = 30 µrad, τ = 1/2, U/κ = 1.3, v = 10 µrad/s, "
+        f"{trials} trials a point (95 % CI, CLT)"
     )
     c.save(fig, out / "fig9.png")
 
