@@ -57,6 +57,13 @@ TRIAL_COLUMNS = (
     "fov_snr_ok",
 )
 
+# one dtype per column, whether a shard was run now or re-read from its events
+_TRIAL_DTYPES = {c: ("float64" if c in ("energy_J", "time_s") else "int64") for c in TRIAL_COLUMNS}
+
+
+def _typed(table: pd.DataFrame) -> pd.DataFrame:
+    return table.astype(_TRIAL_DTYPES)
+
 
 def shard_ranges(trials: int, shard_size: int) -> list[tuple[int, int]]:
     """Contiguous [start, stop) trial ranges of at most ``shard_size``."""
@@ -396,7 +403,7 @@ def run(
         for a, b in ranges:
             rows = _existing_shard(out_path / shard_name(a, b), seed, a, b, cfg.fou)
             if rows is not None:
-                done[(a, b)] = rows
+                done[(a, b)] = _typed(rows)
     todo = [r for r in ranges if r not in done]
     values = scenario.values
     out_str = None if out_path is None else str(out_path)
@@ -408,7 +415,7 @@ def run(
     try:
         shards = _execute(todo, values, cfg, out_str, workers, dask, per_trial)
         for (a, b), rows, cpu in shards:
-            done[(a, b)] = pd.DataFrame(rows, columns=list(TRIAL_COLUMNS))
+            done[(a, b)] = _typed(pd.DataFrame(rows, columns=list(TRIAL_COLUMNS)))
             cpu_s += cpu
             if prog is not None and not local:
                 prog.advance(b - a)
