@@ -1,0 +1,534 @@
+"""Mission-simulation throughput: trials per second, samples per trial, where the time goes.
+
+Run ``python benchmarks/throughput.py`` (``--quick`` for a reduced form,
+``--smoke`` for a tiny one that only exercises every measurement); prints one
+JSON object on stdout. All timings of one output come from one run on one
+machine, so compare ratios within it; ``machine`` records the load average,
+as the machine may be shared.
+
+Sections
+--------
+``table1``
+    Table 1, medium turbulence (``scenarios/geo_ground_medium.toml``), scan-stare
+    and dual-scan, ``windowed`` sampling. :func:`acqsim.runner.run` with
+    ``out=None``, the same trials and seed with 1 worker (in this process) and
+    with 2 worker processes, repeated alternately; the best repeat of each
+    counts (the least disturbed by other load) and all are listed. Beside it,
+    from an instrumented in-process pass over the same trials:
+
+    * detector samples evaluated per trial, against the *minimum*: per
+      link-field, the window ends whose window meets a stretch within the
+      skip radius, i.e. for every pass ``[t_enter, t_exit] * f_s`` plus the
+      trailing window of N samples, merged, up to the end of the field (its
+      detection, in the acquiring field); ``minimum_whole_field`` drops that
+      last cut (every stretch of every field run to its end);
+    * the share of time in sample generation (``LinkField.evaluate``), in
+      field set-up (pointing draw, pass finding, pieces: ``LinkField.__init__``)
+      and in the rest (SimPy events, logging, bookkeeping);
+    * samples ``full`` sampling would evaluate: ``cfg.field_samples`` per
+      link-field (computed, not run), and the reduction factor.
+
+``full_vs_windowed``
+    A scenario small enough for ``full`` sampling: both modes over the same
+    trials and seed, wall time and samples (the per-trial results must agree).
+
+``cost_growth``
+    Trials per second (in-process) over U/kappa in {0.5, 1.3, 2.5} at kappa = 1 mrad
+    and kappa in {0.5, 1, 2} mrad at U/kappa = 1.3, with samples, passes (within
+    the skip radius) and field samples per trial: the cost must follow the
+    passes that matter, not the field length.
+
+``profile``
+    cProfile of in-process scan-stare trials: functions by own time.
+
+``targets``
+    Each target as measured versus target with a pass flag (never asserted here).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import math
+import os
+import platform
+import pstats
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import scipy
+
+from acqsim import __version__, engine, runner
+from acqsim.engine import EngineConfig, LinkField, simulate_trial
+from acqsim.scenario import Scenario, load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE1 = ROOT / "scenarios" / "geo_ground_medium.toml"
+SEED = 20240601
+MODES = ("scan-stare", "dual-scan")
+# small enough for full sampling: a 0.13 mrad field at 100 urad/s lasts 18 s
+REDUCED = {
+    "pointing.initial_error_std_mrad": 0.1,
+    "scan.fou_mrad": 0.13,
+    "scan.speed_urad_per_s": 100.0,
+    "detector.snr_window_s": 0.1,
+}
+U_OVER_KAPPA = (0.5, 1.3, 2.5)
+KAPPA_MRAD = (0.5, 1.0, 2.0)
+TARGETS = {
+    "table1_scan_stare_trials_per_s_2_workers": (200.0, ">="),
+    "samples_evaluated_over_minimum": (2.0, "<="),
+    "full_over_windowed_samples_table1": (1000.0, ">="),
+    "parallel_efficiency_2_workers": (0.8, ">="),
+}
+SIZES = {
+    # trials (Table 1, per mode), repeats, instrumented trials, growth trials,
+    # reduced-scenario trials, profiled trials
+    "full": {
+        "table1": 200,
+        "repeats": 2,
+        "instrumented": 100,
+        "growth": 30,
+        "reduced": 20,
+        "profile": 30,
+    },
+    "quick": {
+        "table1": 40,
+        "repeats": 1,
+        "instrumented": 20,
+        "growth": 8,
+        "reduced": 6,
+        "profile": 8,
+    },
+    "smoke": {
+        "table1": 4,
+        "repeats": 1,
+        "instrumented": 2,
+        "growth": 1,
+        "reduced": 2,
+        "profile": 2,
+    },
+}
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _loadavg() -> list[float] | None:
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        return None
+
+
+# -- instrumented in-process trials ------------------------------------------------
+
+
+@contextmanager
+def instrumented() -> Iterator[dict[str, Any]]:
+    """Time ``LinkField.evaluate`` and ``LinkField.__init__``; keep every link-field."""
+    stats: dict[str, Any] = {"evaluate_s": 0.0, "setup_s": 0.0, "fields": []}
+    init, evaluate = LinkField.__init__, LinkField.evaluate
+
+    def timed_init(self: LinkField, cfg: EngineConfig, trial: int, fld: int, link: int) -> None:
+        t = time.perf_counter()
+        init(self, cfg, trial, fld, link)
+        stats["setup_s"] += time.perf_counter() - t
+        stats["fields"].append((trial, fld, self))
+
+    def timed_evaluate(self: LinkField, e0: int, e1: int) -> engine.StretchResult:
+        t = time.perf_counter()
+        res = evaluate(self, e0, e1)
+        stats["evaluate_s"] += time.perf_counter() - t
+        return res
+
+    LinkField.__init__ = timed_init  # type: ignore[method-assign]
+    LinkField.evaluate = timed_evaluate  # type: ignore[method-assign]
+    try:
+        yield stats
+    finally:
+        LinkField.__init__ = init  # type: ignore[method-assign]
+        LinkField.evaluate = evaluate  # type: ignore[method-assign]
+
+
+def minimum_window_ends(lf: LinkField, upto: int) -> int:
+    """Window ends a link-field needs: passes ``[t_enter, t_exit] f_s`` + N, merged, <= upto."""
+    cfg = lf.cfg
+    fs, n = cfg.sample_rate_Hz, cfg.window
+    last = min(cfg.field_samples - 1, upto)
+    spans = []
+    for p in lf.passes:
+        a = max(math.ceil(p.t_enter * fs), 0)
+        b = min(math.floor(p.t_exit * fs) + n - 1, last)  # trailing window
+        if a <= b:
+            spans.append((a, b))
+    total, hi = 0, -1
+    for a, b in sorted(spans):
+        a = max(a, hi + 1)
+        if b >= a:
+            total += b - a + 1
+            hi = b
+    return total
+
+
+def trial_accounting(cfg: EngineConfig, trials: range) -> dict[str, Any]:
+    """Instrumented in-process trials: time split, minimum samples, passes."""
+    results = {}
+    with instrumented() as stats:
+        t0 = time.perf_counter()
+        for t in trials:
+            results[t] = simulate_trial(cfg, t)
+        wall = time.perf_counter() - t0
+    fs = cfg.sample_rate_Hz
+    span = cfg.field_duration_s + cfg.reset_duration_s
+    minimum = whole = passes = link_fields = 0
+    for trial, fld, lf in stats["fields"]:
+        res = results[trial]
+        upto = cfg.field_samples - 1
+        if fld == res.fields - 1:  # the field that ended the trial (by detection)
+            elapsed = res.time_s - fld * span
+            upto = math.floor(elapsed * fs + 1e-9)
+        else:
+            elapsed = cfg.field_duration_s
+        minimum += minimum_window_ends(lf, upto)
+        whole += minimum_window_ends(lf, cfg.field_samples - 1)
+        passes += sum(1 for p in lf.passes if p.t_enter <= elapsed)
+        link_fields += 1
+    n = len(trials)
+    samples = sum(r.samples for r in results.values())
+    evaluate_s, setup_s = stats["evaluate_s"], stats["setup_s"]
+    return {
+        "trials": n,
+        "wall_s": wall,
+        "trials_per_s": n / wall,
+        "samples_per_trial": samples / n,
+        "minimum_samples_per_trial": minimum / n,
+        "minimum_whole_field_per_trial": whole / n,
+        "samples_over_minimum": samples / minimum if minimum else math.inf,
+        "samples_over_minimum_whole_field": samples / whole if whole else math.inf,
+        "fields_per_trial": sum(r.fields for r in results.values()) / n,
+        "link_fields_per_trial": link_fields / n,
+        "passes_per_trial": passes / n,
+        "ns_per_sample": 1e9 * evaluate_s / samples if samples else math.nan,
+        "time_share": {
+            "sample_generation": evaluate_s / wall,
+            "field_setup": setup_s / wall,
+            "simpy_and_bookkeeping": (wall - evaluate_s - setup_s) / wall,
+        },
+        "results": results,
+    }
+
+
+# -- runs through the runner ---------------------------------------------------------
+
+
+def timed_run(scenario: Scenario, trials: int, workers: int, shard: int, **kw: Any) -> Any:
+    # derive the configuration once outside the clock (its skip-radius bound is
+    # cached per process after the first call), as a long run amortises it
+    EngineConfig.from_scenario(scenario, sampling=kw.get("sampling", "windowed"), seed=SEED)
+    t = time.perf_counter()
+    res = runner.run(scenario, trials=trials, seed=SEED, workers=workers, shard_size=shard, **kw)
+    res.wall_s = time.perf_counter() - t
+    return res
+
+
+def per_trial(res: Any) -> pd.DataFrame:
+    return res.trials.sort_values("trial").reset_index(drop=True)
+
+
+def table1(
+    scenario: Scenario, trials: int, repeats: int, instrumented_trials: int
+) -> dict[str, Any]:
+    shard = max(1, math.ceil(trials / 16))  # 16 shards: both workers stay busy to the end
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    cpus: dict[int, list[float]] = {1: [], 2: []}
+    tables: dict[int, pd.DataFrame] = {}
+    for _ in range(repeats):
+        for w in (1, 2):
+            res = timed_run(scenario, trials, w, shard, out=None)
+            walls[w].append(res.wall_s)
+            cpus[w].append(res.cpu_s)
+            tables[w] = per_trial(res)
+    identical = tables[1].equals(tables[2])
+    best = {w: min(v) for w, v in walls.items()}
+    # CPU seconds of the shards in the best repeat: all workers together
+    cpu = {w: cpus[w][walls[w].index(best[w])] for w in walls}
+    cfg = EngineConfig.from_scenario(scenario, sampling="windowed", seed=SEED)
+    acc = trial_accounting(cfg, range(min(instrumented_trials, trials)))
+    acc.pop("results")
+    samples = float(tables[1]["samples"].mean())
+    link_fields = float(tables[1]["fields"].mean()) * len(cfg.links)
+    full_samples = cfg.field_samples * link_fields
+    out = {
+        "trials": trials,
+        "seed": SEED,
+        "shard_size": shard,
+        "repeats": repeats,
+        "wall_s": {"1_worker": walls[1], "2_workers": walls[2]},
+        "trials_per_s": {"1_worker": trials / best[1], "2_workers": trials / best[2]},
+        "parallel_efficiency_2_workers": best[1] / (2 * best[2]),
+        "cpu_s": {"1_worker": cpu[1], "2_workers": cpu[2]},
+        # cores the run actually got (2 workers on a busy machine may get less than 2)
+        "cpu_cores_received": {"1_worker": cpu[1] / best[1], "2_workers": cpu[2] / best[2]},
+        # work done by 2 workers over work done by 1: parallel overhead in CPU
+        "cpu_time_ratio_2_over_1_workers": cpu[2] / cpu[1],
+        "identical_1_vs_2_workers": identical,
+        "samples_per_trial": samples,
+        "fields_per_trial": float(tables[1]["fields"].mean()),
+        "skip_radius_urad": cfg.skip.radius * 1e6,
+        "field_samples": cfg.field_samples,
+        "full_samples_per_trial": full_samples,
+        "full_over_windowed_samples": full_samples / samples,
+        "instrumented": acc,
+    }
+    return out
+
+
+def table1_with_events(scenario: Scenario, trials: int) -> dict[str, Any]:
+    """A 2-worker run writing the event log (as ``acqsim run`` does)."""
+    shard = max(1, math.ceil(trials / 16))
+    with tempfile.TemporaryDirectory(prefix="acqsim-bench-") as tmp:
+        res = timed_run(scenario, trials, 2, shard, out=Path(tmp) / "run")
+        size = sum(f.stat().st_size for f in (Path(tmp) / "run").glob("shard-*.parquet"))
+    return {
+        "trials": trials,
+        "wall_s": res.wall_s,
+        "trials_per_s": trials / res.wall_s,
+        "parquet_bytes": size,
+    }
+
+
+def full_vs_windowed(base: Scenario, trials: int) -> dict[str, Any]:
+    scenario = base.with_overrides(REDUCED)
+    out: dict[str, Any] = {"overrides": REDUCED, "trials": trials, "seed": SEED}
+    tables = {}
+    for sampling in ("windowed", "full"):
+        res = timed_run(scenario, trials, 1, trials, out=None, sampling=sampling)
+        tables[sampling] = per_trial(res)
+        out[sampling] = {
+            "wall_s": res.wall_s,
+            "trials_per_s": trials / res.wall_s,
+            "samples_per_trial": float(res.trials["samples"].mean()),
+            "field_samples": res.config.field_samples,
+        }
+    w, f = out["windowed"], out["full"]
+    out["wall_ratio_full_over_windowed"] = f["wall_s"] / w["wall_s"]
+    out["samples_ratio_full_over_windowed"] = f["samples_per_trial"] / w["samples_per_trial"]
+    cols = [c for c in runner.TRIAL_COLUMNS if c != "samples"]
+    out["identical_results"] = tables["windowed"][cols].equals(tables["full"][cols])
+    return out
+
+
+def cost_growth(base: Scenario, trials: int) -> dict[str, Any]:
+    cache: dict[tuple[float, float], dict[str, Any]] = {}
+
+    def point(ratio: float, kappa: float) -> dict[str, Any]:
+        key = (ratio, kappa)
+        if key not in cache:
+            s = base.with_overrides(
+                {"pointing.initial_error_std_mrad": kappa, "scan.fou_mrad": round(ratio * kappa, 9)}
+            )
+            cfg = EngineConfig.from_scenario(s, sampling="windowed", seed=SEED)
+            acc = trial_accounting(cfg, range(trials))
+            acc.pop("results")
+            fsamples = cfg.field_samples * acc["link_fields_per_trial"]
+            cache[key] = {
+                "U_over_kappa": ratio,
+                "kappa_mrad": kappa,
+                "trials": trials,
+                "trials_per_s": acc["trials_per_s"],
+                "ms_per_trial": 1e3 / acc["trials_per_s"],
+                "samples_per_trial": acc["samples_per_trial"],
+                "passes_per_trial": acc["passes_per_trial"],
+                "fields_per_trial": acc["fields_per_trial"],
+                "field_samples": cfg.field_samples,
+                "field_samples_per_trial": fsamples,
+                "ms_per_pass": 1e3 / acc["trials_per_s"] / acc["passes_per_trial"]
+                if acc["passes_per_trial"]
+                else math.nan,
+                "samples_per_pass": acc["samples_per_trial"] / acc["passes_per_trial"]
+                if acc["passes_per_trial"]
+                else math.nan,
+            }
+        return cache[key]
+
+    by_ratio = [point(r, 1.0) for r in U_OVER_KAPPA]
+    by_kappa = [point(1.3, k) for k in KAPPA_MRAD]
+    pts = list(cache.values())
+
+    def spread(key: str) -> float:
+        v = [p[key] for p in pts if math.isfinite(p[key]) and p[key] > 0]
+        return max(v) / min(v) if v else math.nan
+
+    cost_spread = spread("ms_per_trial")
+    per_pass = spread("ms_per_pass")
+    samples_per_pass = spread("samples_per_pass")
+    per_field_sample = max(p["ms_per_trial"] / p["field_samples_per_trial"] for p in pts) / min(
+        p["ms_per_trial"] / p["field_samples_per_trial"] for p in pts
+    )
+    return {
+        "U_over_kappa_at_kappa_1mrad": by_ratio,
+        "kappa_at_U_over_kappa_1.3": by_kappa,
+        "spread_max_over_min": {
+            "ms_per_trial": cost_spread,
+            "field_samples_per_trial": spread("field_samples_per_trial"),
+            "passes_per_trial": spread("passes_per_trial"),
+            "ms_per_pass": per_pass,
+            "samples_per_pass": samples_per_pass,
+            "ms_per_field_sample": per_field_sample,
+        },
+        # the cost per pass stays within a factor 2 over the grid while the
+        # cost per field sample varies at least twice as much
+        "follows_passes_not_field_length": bool(
+            per_pass < 2.0 and samples_per_pass < 2.0 and 2.0 * per_pass < per_field_sample
+        ),
+    }
+
+
+def profile(scenario: Scenario, trials: int, top: int = 12) -> dict[str, Any]:
+    cfg = EngineConfig.from_scenario(scenario, sampling="windowed", seed=SEED)
+    simulate_trial(cfg, 0)  # warm caches
+    prof = cProfile.Profile()
+    prof.enable()
+    for t in range(trials):
+        simulate_trial(cfg, t)
+    prof.disable()
+    st = pstats.Stats(prof)
+    rows = st.stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in rows.values())
+    items = sorted(rows.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+    out = []
+    for (file, line, func), (_cc, nc, tt, ct, _callers) in items:
+        short = file.split("/site-packages/")[-1].split("/src/")[-1]
+        out.append(
+            {
+                "function": f"{short}:{line}({func})",
+                "calls": nc,
+                "own_share": tt / total,
+                "cumulative_share": ct / total,
+            }
+        )
+    return {"trials": trials, "profiled_s": total, "by_own_time": out}
+
+
+def _target(name: str, measured: float) -> dict[str, Any]:
+    target, op = TARGETS[name]
+    ok = measured >= target if op == ">=" else measured <= target
+    return {"measured": _finite(measured), "target": target, "op": op, "pass": bool(ok)}
+
+
+def _clean(obj: Any) -> Any:
+    """Plain JSON: floats rounded to 6 significant digits, NaN/inf as null."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return float(f"{x:.6g}") if math.isfinite(x) else None
+    return obj
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="reduced form (about a minute)")
+    ap.add_argument("--smoke", action="store_true", help="tiny form: every field, no meaning")
+    args = ap.parse_args(argv)
+    size = "smoke" if args.smoke else "quick" if args.quick else "full"
+    n = SIZES[size]
+    t_all = time.perf_counter()
+    load0 = _loadavg()
+    base = load_scenario(TABLE1)
+    tuned = runner.tune_allocator()
+
+    def step(label: str, fn: Callable[[], Any]) -> Any:
+        t = time.perf_counter()
+        out = fn()
+        print(f"[throughput] {label}: {time.perf_counter() - t:.1f} s", file=sys.stderr)
+        return out
+
+    # start the worker pool's fork server once, outside the timed runs
+    cold = step("pool start", lambda: timed_run(base, 2, 2, 1, out=None).wall_s)
+    t1 = {
+        mode: step(
+            f"table1 {mode}",
+            lambda mode=mode: table1(
+                base.with_overrides({"mission.mode": mode}),
+                n["table1"],
+                n["repeats"],
+                n["instrumented"],
+            ),
+        )
+        for mode in MODES
+    }
+    events = step("table1 with events", lambda: table1_with_events(base, n["table1"]))
+    fvw = step("full vs windowed", lambda: full_vs_windowed(base, n["reduced"]))
+    growth = step("cost growth", lambda: cost_growth(base, n["growth"]))
+    prof = step("profile", lambda: profile(base, n["profile"]))
+
+    stare = t1["scan-stare"]
+    targets = {
+        "table1_scan_stare_trials_per_s_2_workers": _target(
+            "table1_scan_stare_trials_per_s_2_workers", stare["trials_per_s"]["2_workers"]
+        ),
+        "samples_evaluated_over_minimum": {
+            mode: _target(
+                "samples_evaluated_over_minimum", t1[mode]["instrumented"]["samples_over_minimum"]
+            )
+            for mode in MODES
+        },
+        "full_over_windowed_samples_table1": {
+            mode: _target(
+                "full_over_windowed_samples_table1", t1[mode]["full_over_windowed_samples"]
+            )
+            for mode in MODES
+        },
+        "parallel_efficiency_2_workers": {
+            mode: _target(
+                "parallel_efficiency_2_workers", t1[mode]["parallel_efficiency_2_workers"]
+            )
+            for mode in MODES
+        },
+    }
+    result = {
+        "benchmark": "throughput",
+        "size": size,
+        "acqsim": __version__,
+        "machine": {
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "scipy": scipy.__version__,
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+            "loadavg_start": load0,
+            "loadavg_end": _loadavg(),
+            "allocator_tuned": tuned,
+        },
+        "pool_cold_start_s": cold,
+        "table1": t1,
+        "table1_scan_stare_2_workers_with_events": events,
+        "full_vs_windowed": fvw,
+        "cost_growth": growth,
+        "profile": prof,
+        "targets": targets,
+        "total_s": time.perf_counter() - t_all,
+    }
+    print(json.dumps(_clean(result), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

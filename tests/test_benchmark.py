@@ -1,0 +1,154 @@
+"""The throughput benchmark runs and its JSON has every field.
+
+``test_smoke_*`` runs ``benchmarks/throughput.py --quick --smoke`` (tiny, a few
+seconds of simulation) in every test run so the script cannot rot; the
+``benchmark``-marked test runs the ``--quick`` form (``pytest -m benchmark``).
+Targets are read from the JSON, never asserted: timings on a shared machine
+are not a test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "benchmarks" / "throughput.py"
+MODES = ("scan-stare", "dual-scan")
+
+TABLE1_KEYS = (
+    ("trials",),
+    ("seed",),
+    ("shard_size",),
+    ("wall_s", "1_worker"),
+    ("wall_s", "2_workers"),
+    ("trials_per_s", "1_worker"),
+    ("trials_per_s", "2_workers"),
+    ("cpu_s", "1_worker"),
+    ("cpu_s", "2_workers"),
+    ("cpu_cores_received", "1_worker"),
+    ("cpu_cores_received", "2_workers"),
+    ("parallel_efficiency_2_workers",),
+    ("cpu_time_ratio_2_over_1_workers",),
+    ("identical_1_vs_2_workers",),
+    ("samples_per_trial",),
+    ("fields_per_trial",),
+    ("skip_radius_urad",),
+    ("field_samples",),
+    ("full_samples_per_trial",),
+    ("full_over_windowed_samples",),
+    ("instrumented", "samples_per_trial"),
+    ("instrumented", "minimum_samples_per_trial"),
+    ("instrumented", "minimum_whole_field_per_trial"),
+    ("instrumented", "samples_over_minimum"),
+    ("instrumented", "passes_per_trial"),
+    ("instrumented", "ns_per_sample"),
+    ("instrumented", "time_share", "sample_generation"),
+    ("instrumented", "time_share", "field_setup"),
+    ("instrumented", "time_share", "simpy_and_bookkeeping"),
+)
+GROWTH_POINT_KEYS = (
+    "U_over_kappa",
+    "kappa_mrad",
+    "trials_per_s",
+    "samples_per_trial",
+    "passes_per_trial",
+    "fields_per_trial",
+    "field_samples_per_trial",
+    "ms_per_pass",
+)
+TARGET_KEYS = {
+    "table1_scan_stare_trials_per_s_2_workers": None,
+    "samples_evaluated_over_minimum": MODES,
+    "full_over_windowed_samples_table1": MODES,
+    "parallel_efficiency_2_workers": MODES,
+}
+
+
+def get(d: Any, path: tuple[str, ...]) -> Any:
+    for k in path:
+        assert isinstance(d, dict) and k in d, f"missing {'/'.join(path)} (at {k})"
+        d = d[k]
+    return d
+
+
+def run_script(*args: str) -> dict[str, Any]:
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=1200,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result: dict[str, Any] = json.loads(proc.stdout)  # stdout is JSON and nothing else
+    return result
+
+
+def check_report(r: dict[str, Any], size: str) -> None:
+    assert r["benchmark"] == "throughput" and r["size"] == size
+    for key in ("loadavg_start", "cpu_count", "allocator_tuned"):
+        get(r, ("machine", key))
+    assert r["pool_cold_start_s"] > 0
+    for mode in MODES:
+        t = get(r, ("table1", mode))
+        for path in TABLE1_KEYS:
+            assert get(t, path) is not None, (mode, path)
+        # the same trials and seed whatever the worker count
+        assert t["identical_1_vs_2_workers"] is True
+        inst = t["instrumented"]
+        # every window end the minimum needs was evaluated (plus the leading window)
+        assert inst["samples_over_minimum"] >= 1.0
+        assert inst["minimum_samples_per_trial"] > 0
+        share = inst["time_share"]
+        assert math.isclose(sum(share.values()), 1.0, abs_tol=1e-3)
+        assert t["full_samples_per_trial"] == pytest.approx(
+            t["field_samples"] * t["fields_per_trial"] * (1 if mode == "scan-stare" else 2),
+            rel=1e-5,
+        )
+    ev = r["table1_scan_stare_2_workers_with_events"]
+    assert ev["trials_per_s"] > 0 and ev["parquet_bytes"] > 0
+    fvw = r["full_vs_windowed"]
+    for sampling in ("windowed", "full"):
+        for key in ("wall_s", "trials_per_s", "samples_per_trial", "field_samples"):
+            assert get(fvw, (sampling, key)) is not None
+    # skipping is exact: full sampling finds the same trials, with more samples
+    assert fvw["identical_results"] is True
+    assert fvw["samples_ratio_full_over_windowed"] > 1.0
+    assert fvw["wall_ratio_full_over_windowed"] > 0
+    growth = r["cost_growth"]
+    ratios = [p["U_over_kappa"] for p in growth["U_over_kappa_at_kappa_1mrad"]]
+    kappas = [p["kappa_mrad"] for p in growth["kappa_at_U_over_kappa_1.3"]]
+    assert ratios == [0.5, 1.3, 2.5] and kappas == [0.5, 1.0, 2.0]
+    for p in growth["U_over_kappa_at_kappa_1mrad"] + growth["kappa_at_U_over_kappa_1.3"]:
+        for key in GROWTH_POINT_KEYS:
+            assert p[key] is not None, (p, key)
+    assert isinstance(growth["follows_passes_not_field_length"], bool)
+    for key in ("ms_per_trial", "ms_per_pass", "samples_per_pass", "field_samples_per_trial"):
+        assert get(growth, ("spread_max_over_min", key)) >= 1.0
+    prof = r["profile"]["by_own_time"]
+    assert prof and all(0 <= row["own_share"] <= 1 for row in prof)
+    for name, modes in TARGET_KEYS.items():
+        entries = [r["targets"][name]] if modes is None else [r["targets"][name][m] for m in modes]
+        for e in entries:
+            assert set(e) == {"measured", "target", "op", "pass"}, (name, e)
+            assert isinstance(e["pass"], bool) and e["op"] in (">=", "<=")
+            ok = e["measured"] >= e["target"] if e["op"] == ">=" else e["measured"] <= e["target"]
+            assert e["pass"] == ok, (name, e)
+
+
+def test_smoke_form_of_the_benchmark_has_every_field() -> None:
+    check_report(run_script("--quick", "--smoke"), "smoke")
+
+
+@pytest.mark.benchmark
+def test_quick_benchmark_has_every_field() -> None:
+    r = run_script("--quick")
+    check_report(r, "quick")
+    assert r["table1"]["scan-stare"]["trials"] >= 40
