@@ -228,7 +228,8 @@ def test_mean_interval_and_wilson() -> None:
     assert hi - lo == pytest.approx(2 * 1.959964 * sem)
     assert math.isnan(analysis.mean_interval([5.0])[2])
     lo, hi = analysis.wilson_interval(10, 10)
-    assert hi == pytest.approx(1.0) and 0.65 < lo < 0.75
+    assert hi == 1.0 and 0.65 < lo < 0.75  # exactly 1: error bars never negative
+    assert analysis.wilson_interval(0, 7)[0] == 0.0
     assert all(math.isnan(x) for x in analysis.wilson_interval(0, 0))
 
 

@@ -110,7 +110,9 @@ def wilson_interval(successes: int, n: int) -> tuple[float, float]:
     den = 1.0 + z2 / n
     centre = (p + z2 / (2 * n)) / den
     half = Z95 * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if successes <= 0 else max(0.0, centre - half)
+    hi = 1.0 if successes >= n else min(1.0, centre + half)
+    return lo, hi
 
 
 def energy_cdf(energy: ArrayLike, point: ModelPoint, mode: str) -> NDArray[np.float64]:
@@ -882,7 +884,7 @@ def sweep_figure(sa: SweepAnalysis) -> Figure:
             err = np.vstack(
                 [mean - df[lo].to_numpy(dtype=float) / sc, df[hi].to_numpy(dtype=float) / sc - mean]
             )
-            err = np.where(np.isfinite(err), err, 0.0)
+            err = np.clip(np.where(np.isfinite(err), err, 0.0), 0.0, None)
             sim_label = "simulated (95 % CI)" + (f" {label}" if label else "")
             ax.errorbar(
                 x_err, mean, yerr=err, fmt="o", color=color, capsize=3, ms=4, label=sim_label

@@ -210,7 +210,11 @@ def timeline_figure(events: pd.DataFrame, parameters: dict[str, Any]) -> Figure:
     ax.set_yticks([rows[2], rows[1]], ["T2", "T1"])
     ax.set_ylim(-0.7, 1.7)
     ax.legend(loc="upper left", fontsize=7, ncols=4)
-    ax.set_title("fields (scan spans) and resets", fontsize=9, loc="left")
+    ax.set_title(
+        "fields scanned by each terminal (tags: its beam toward the partner), resets, detector stretches",
+        fontsize=9,
+        loc="left",
+    )
 
     # 2. passes
     ax = axes[1]
