@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import functools
 import json
 import math
 import os
@@ -462,18 +463,12 @@ def main(argv: list[str] | None = None) -> int:
 
     # start the worker pool's fork server once, outside the timed runs
     cold = step("pool start", lambda: timed_run(base, 2, 2, 1, out=None).wall_s)
-    t1 = {
-        mode: step(
-            f"table1 {mode}",
-            lambda mode=mode: table1(
-                base.with_overrides({"mission.mode": mode}),
-                n["table1"],
-                n["repeats"],
-                n["instrumented"],
-            ),
-        )
-        for mode in MODES
-    }
+
+    def table1_mode(mode: str) -> dict[str, Any]:
+        scenario = base.with_overrides({"mission.mode": mode})
+        return table1(scenario, n["table1"], n["repeats"], n["instrumented"])
+
+    t1 = {mode: step(f"table1 {mode}", functools.partial(table1_mode, mode)) for mode in MODES}
     events = step("table1 with events", lambda: table1_with_events(base, n["table1"]))
     fvw = step("full vs windowed", lambda: full_vs_windowed(base, n["reduced"]))
     growth = step("cost growth", lambda: cost_growth(base, n["growth"]))

@@ -98,7 +98,7 @@ def test_dask_client_object_gives_the_same_trials(cluster: Any) -> None:
 
     scenario = fast()
     ref = run(scenario, trials=8, seed=SEED, shard_size=2)
-    with Client(cluster) as client:
+    with Client(cluster) as client:  # type: ignore[no-untyped-call]
         res = run(scenario, trials=8, seed=SEED, shard_size=2, dask=client)
         assert client.status == "running"  # a client handed in is not closed
     pd.testing.assert_frame_equal(by_trial(ref), by_trial(res))

@@ -50,9 +50,16 @@ def register(sub: Any) -> None:
         "--out", help="run directory (default: runs/<scenario>-<hash>-s<seed>-n<trials>)"
     )
     p.add_argument(
-        "--workers", type=_positive_int("--workers"), help="worker processes (default: all cores)"
+        "--workers",
+        type=_positive_int("--workers"),
+        help="local worker processes (default: all cores; 1: in this process)",
     )
-    p.add_argument("--dask", metavar="ADDRESS", help="run the shards on a Dask scheduler")
+    p.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run the shards on a Dask scheduler (e.g. tcp://host:8786; --workers is then "
+        "ignored and --out must be a directory the Dask workers share)",
+    )
     p.add_argument("--sampling", choices=("windowed", "full"), default="windowed")
     p.add_argument(
         "--shard-size", type=_positive_int("--shard-size"), default=None, help="trials per shard"
