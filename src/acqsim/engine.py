@@ -207,10 +207,18 @@ class StretchResult:
 
     e0: int
     e1: int
-    ends: NDArray[np.int64]
+    step: int  # window ends e0, e0 + step, ... (1: sliding, N: block)
     averages: NDArray[np.float64]
     crossing: int | None  # window-end sample index of the first average >= Q
     samples: int
+
+    def end(self, i: int) -> int:
+        """Window-end sample index of ``averages[i]``."""
+        return self.e0 + i * self.step
+
+    def count_upto(self, stop: int) -> int:
+        """How many windows end at or before sample ``stop``."""
+        return max(0, min(self.averages.size, (stop - self.e0) // self.step + 1))
 
 
 @dataclass
@@ -337,14 +345,15 @@ class LinkField:
         csum[: first - s0 + 1] = 0.0  # samples before the field contribute nothing
         np.cumsum(snr, out=csum[first - s0 + 1 :])
         if cfg.averaging == "sliding":
-            averages = (csum[n:] - csum[:-n]) / n
-            ends = np.arange(e0, e1 + 1, dtype=np.int64)
+            step = 1
+            averages = csum[n:] - csum[:-n]
         else:
-            averages = (csum[n::n] - csum[:-n:n]) / n
-            ends = np.arange(e0, e1 + 1, n, dtype=np.int64)
+            step = n
+            averages = csum[n::n] - csum[:-n:n]
+        averages *= 1.0 / n
         hit = np.flatnonzero(averages >= cfg.threshold)
-        crossing = int(ends[hit[0]]) if hit.size else None
-        return StretchResult(e0, e1, ends, averages, crossing, int(count))
+        crossing = e0 + int(hit[0]) * step if hit.size else None
+        return StretchResult(e0, e1, step, averages, crossing, int(count))
 
     def evaluate_next(self) -> StretchResult:
         e0, e1 = self.pieces[self.next_piece]
@@ -364,16 +373,16 @@ class LinkField:
         stop = res.crossing if res.crossing is not None else res.e1
         if upto is not None:
             stop = min(stop, upto)
-        keep = res.ends <= stop
-        if not np.any(keep):
+        kept = res.count_upto(stop)
+        if kept == 0:
             return
-        avg = res.averages[keep]
+        avg = res.averages[:kept]
         i = int(np.argmax(avg))
         ok = res.crossing is not None and res.crossing <= stop
         rec.emit_link(
             self,
             "window",
-            t=float(res.ends[keep][i]) / self.cfg.sample_rate_Hz,
+            t=float(res.end(i)) / self.cfg.sample_rate_Hz,
             window_snr=float(avg[i]),
             snr_ok=ok,
             samples=res.samples,
@@ -476,7 +485,7 @@ def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: si
                     lf,
                     "detect",
                     t=res.crossing / fs,
-                    window_snr=float(res.averages[res.ends == res.crossing][0]),
+                    window_snr=float(res.averages[(res.crossing - res.e0) // res.step]),
                     in_fov=lf.in_fov,
                     snr_ok=True,
                     rho_rad=lf.rho,
