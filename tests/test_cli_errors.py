@@ -514,3 +514,18 @@ def test_sweep_into_a_run_directory_is_refused(
     capsys.readouterr()
     assert code == 2
     assert not (out / "sweep.json").exists()
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="cli_analysis.cmd_sweep does not check the points' engine inputs "
+    "(cli_run.check_engine_inputs): a bad PSD file ends in a ValueError traceback",
+)
+def test_sweep_with_a_bad_psd_file(tmp_path: Path) -> None:
+    psd = tmp_path / "jitter.csv"
+    psd.write_text(HEADER + "1,1e-12\n2,oops\n")
+    proc = acqsim(
+        "sweep", S, *FAST_ARGS, "--set", f"vibration.psd_file={psd}", "--param", "scan.fou_mrad",
+        "--values", "0.3", "--trials", "1", "--workers", "1", "--out", str(tmp_path / "sw"),
+    )  # fmt: skip
+    assert_one_error_line(proc, str(psd), "row 3")
