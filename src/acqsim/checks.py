@@ -135,7 +135,7 @@ def _epsilon_warning(scenario: Scenario) -> str | None:
         "(scan.speed_urad_per_s, detector.snr_window_s, scan.coverage_factor, "
         "scan.spiral_pitch_urad): the scan moves farther than the acquisition angle in one "
         "averaging window, so the closed form overestimates P_SNR; expected simulation "
-        f"consistency about {expected_consistency(eps):.1f} %{beyond} "
+        f"consistency about {expected_consistency(eps):.4g} %{beyond} "
         f"(seed paper, Table 2: epsilon {table})"
     )
 

@@ -1,0 +1,143 @@
+"""acqsim.checks: warnings for legal but questionable scenarios, and the memory refusal."""
+
+from __future__ import annotations
+
+import math
+import tracemalloc
+
+import pytest
+
+from acqsim import checks
+from acqsim.engine import PIECE, EngineConfig, simulate_trial
+from acqsim.errors import InputError
+from acqsim.eventlog import EventRecorder
+from acqsim.scenario import load_scenario
+from reliability_helpers import MEDIUM, fast_scenario
+
+
+def scen(*overrides: str):  # type: ignore[no-untyped-def]
+    return load_scenario(MEDIUM, overrides=list(overrides))
+
+
+def test_table2_values_and_interpolation() -> None:
+    for eps, cons in checks.TABLE2_CONSISTENCY:
+        assert checks.expected_consistency(eps) == cons
+    assert checks.TABLE2_CONSISTENCY[1:] == (
+        (1.0, 97.64),
+        (1.5, 92.6),
+        (2.0, 85.3),
+        (2.5, 75.88),
+        (3.0, 63.86),
+    )
+    assert checks.expected_consistency(1.25) == pytest.approx((97.64 + 92.6) / 2)
+    assert checks.expected_consistency(0.1) == 99.63
+    assert checks.expected_consistency(7.0) == 63.86
+    assert math.isnan(checks.expected_consistency(math.nan))
+
+
+def test_table1_scenarios_raise_no_warning() -> None:
+    for path in (MEDIUM, MEDIUM.with_name("geo_ground_weak.toml")):
+        sc = load_scenario(path)
+        assert sc.epsilon == pytest.approx(2 / 3)
+        assert checks.scenario_warnings(sc, "windowed", workers=2) == []
+        assert checks.scenario_warnings(sc, "full") == []
+        assert checks.scenario_warnings(sc, None) == []
+
+
+@pytest.mark.parametrize(
+    ("speed", "quoted"),
+    [(15.0, None), (22.5, "92.6 %"), (30.0, "85.3 %"), (60.0, "63.86 % or less")],
+)
+def test_epsilon_warning(speed: float, quoted: str | None) -> None:
+    sc = scen(f"scan.speed_urad_per_s={speed}")
+    found = [w for w in checks.scenario_warnings(sc, None) if "epsilon" in w]
+    if quoted is None:  # epsilon = 1 exactly: no warning
+        assert sc.epsilon == pytest.approx(1.0)
+        assert found == []
+        return
+    (w,) = found
+    assert w.startswith(f"{MEDIUM}: epsilon = v T_stat/(tau d) = ")
+    assert f"about {quoted}" in w
+    assert "97.64 %" in w and "63.86 %" in w  # the table quoted
+    assert "\n" not in w
+
+
+def test_power_warnings() -> None:
+    (w,) = checks.scenario_warnings(scen("scan.transmit_power_W=11"), None)
+    assert "scan.transmit_power_W: 11 W" in w and "10 W sanity bound" in w
+    assert checks.scenario_warnings(scen("scan.transmit_power_W=10"), None) == []
+    (w,) = checks.scenario_warnings(scen("scan.spiral_pitch_urad=300"), None)
+    assert "eq. (7)" in w and "spiral_pitch_urad" in w
+    (w,) = checks.scenario_warnings(scen("scan.spiral_pitch_urad=30000"), None)
+    assert "not finite" in w or "e+" in w
+
+
+def test_peak_bytes_layout() -> None:
+    sliding = scen()
+    samples = PIECE + sliding.window_samples
+    want = (
+        checks.BASE_BYTES + checks.BYTES_PER_SAMPLE * samples + checks.BYTES_PER_WINDOW_END * PIECE
+    )
+    assert checks.peak_bytes(sliding) == want
+    assert checks.peak_bytes(sliding, workers=3) == 3 * want
+    block = scen('detector.snr_averaging="block"')
+    n = block.window_samples
+    step = (PIECE // n) * n
+    assert checks.peak_bytes(block) == (
+        checks.BASE_BYTES
+        + checks.BYTES_PER_SAMPLE * (step + n)
+        + checks.BYTES_PER_WINDOW_END * (step // n)
+    )
+
+
+def test_memory_warning_and_refusal(monkeypatch: pytest.MonkeyPatch) -> None:
+    # 3e7 samples a window (and epsilon 20, a warning of its own)
+    big = scen("detector.sample_rate_kHz=1000", "detector.snr_window_s=30")
+    assert checks.peak_bytes(big) > checks.WARN_BYTES
+    monkeypatch.setattr(checks, "physical_memory_bytes", lambda: 64 << 30)
+    (w,) = [w for w in checks.scenario_warnings(big, "windowed") if "memory" in w]
+    assert "estimated peak memory" in w and "above 2.0 GiB a worker" in w
+    assert "detector.snr_window_s" in w
+    with pytest.raises(InputError, match=r"exceeds the physical memory of 64\.0 GiB; refusing"):
+        checks.scenario_warnings(big, "windowed", workers=32)
+    # unknown physical memory: the hard limit
+    monkeypatch.setattr(checks, "physical_memory_bytes", lambda: None)
+    with pytest.raises(InputError, match=r"hard limit of 16\.0 GiB"):
+        checks.scenario_warnings(big, "full", workers=8)
+    # all workers above half the machine
+    monkeypatch.setattr(checks, "physical_memory_bytes", lambda: 2 << 30)
+    (w,) = checks.scenario_warnings(scen(), "windowed", workers=3)
+    assert "above half the physical memory" in w
+    assert not [w for w in checks.scenario_warnings(big, None) if "memory" in w]  # closed form
+
+
+def test_physical_memory_is_read() -> None:
+    phys = checks.physical_memory_bytes()
+    assert phys is None or phys > 1 << 20
+
+
+def test_full_sampling_time_warning() -> None:
+    wide = scen("scan.fou_mrad=5")  # about 2.6e9 samples a field
+    assert checks.scenario_warnings(wide, "windowed") == []
+    (w,) = checks.scenario_warnings(wide, "full")
+    assert "--sampling full" in w and "min a field" in w
+
+
+def test_peak_estimate_bounds_the_measured_piece_memory() -> None:
+    """The estimate (without the interpreter's base) is above what tracemalloc measures
+    for a trial in both sampling modes, and the measured peak does not grow with the field."""
+    peaks = {}
+    for label, sc, sampling in (
+        ("windowed", fast_scenario(), "windowed"),
+        ("full, small field", fast_scenario("scan.fou_mrad=0.1"), "full"),
+        ("full, 9x the field", fast_scenario(), "full"),
+    ):
+        cfg = EngineConfig.from_scenario(sc, sampling=sampling, seed=1)
+        tracemalloc.start()
+        try:
+            simulate_trial(cfg, 0, EventRecorder())
+            peaks[label] = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert peaks[label] < checks.peak_bytes(sc) - checks.BASE_BYTES, (label, peaks)
+    assert peaks["full, 9x the field"] < 1.5 * peaks["full, small field"], peaks
