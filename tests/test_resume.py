@@ -174,11 +174,6 @@ def test_tmp_files_are_ignored_and_cleaned(
     assert_same_trials(result.trials, ref_table)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="runner._prepare_dir deletes every *.tmp in --out, not only its own "
-    "(shard-*.parquet.tmp, manifest.json.tmp)",
-)
 def test_unrelated_tmp_files_are_left_alone(tmp_path: Path) -> None:
     out = tmp_path / "mine"
     out.mkdir()
@@ -187,11 +182,6 @@ def test_unrelated_tmp_files_are_left_alone(tmp_path: Path) -> None:
     assert (out / "notes.tmp").exists()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="runner._existing_shard checks a shard's seed and trial range, not its scenario: "
-    "a shard of another scenario is reused (and analyze then refuses the directory)",
-)
 def test_shard_of_another_scenario_is_rerun(
     reference: tuple[Path, pd.DataFrame], tmp_path: Path
 ) -> None:

@@ -265,22 +265,37 @@ def _prepare_dir(out: Path, manifest: dict[str, Any], overwrite: bool) -> None:
             raise InputError(f"--out {out}: holds shards but no manifest; use --overwrite")
         for f in out.glob("shard-*.parquet*"):
             f.unlink()
-    for tmp in out.glob("*.tmp"):
-        tmp.unlink()
+    # our own leftovers of an interrupted run (other *.tmp files are not ours)
+    for tmp in [*out.glob("shard-*.parquet.tmp"), out / (MANIFEST + ".tmp")]:
+        tmp.unlink(missing_ok=True)
     tmp = out / (MANIFEST + ".tmp")
     tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True))
     os.replace(tmp, path)
 
 
 def _existing_shard(
-    path: Path, seed: int, start: int, stop: int, fou: float
+    path: Path,
+    seed: int,
+    start: int,
+    stop: int,
+    fou: float,
+    scenario_toml: str | None = None,
+    sampling: str | None = None,
 ) -> pd.DataFrame | None:
-    """The per-trial rows of a complete shard, or None if it must be (re)run."""
+    """The per-trial rows of a complete shard of this run, or None if it must be (re)run.
+
+    A shard counts only if its metadata names the same seed, trial range,
+    scenario and sampling mode as the run.
+    """
     if not path.exists():
         return None
     try:
         info = read_metadata(path)
         if (info.seed, info.trial_start, info.trial_stop) != (seed, start, stop):
+            return None
+        if scenario_toml is not None and info.scenario_toml != scenario_toml:
+            return None
+        if sampling is not None and info.parameters.get("sampling") != sampling:
             return None
         events = read_events(path)
     except LogError:
@@ -401,7 +416,15 @@ def run(
         manifest = _manifest(scenario, seed, n, shard_size, sampling)
         _prepare_dir(out_path, manifest, overwrite)
         for a, b in ranges:
-            rows = _existing_shard(out_path / shard_name(a, b), seed, a, b, cfg.fou)
+            rows = _existing_shard(
+                out_path / shard_name(a, b),
+                seed,
+                a,
+                b,
+                cfg.fou,
+                scenario_toml=scenario.to_toml(),
+                sampling=sampling,
+            )
             if rows is not None:
                 done[(a, b)] = _typed(rows)
     todo = [r for r in ranges if r not in done]
