@@ -1,0 +1,88 @@
+"""Bounded resources: a run's memory does not grow with the number of trials.
+
+The runner writes a shard as soon as its trials are done and keeps only the
+per-trial summary rows (nine numbers a trial), so the peak is set by one
+shard's events and one detector piece. Measured on the Table-1 scenario
+(``geo_ground_medium.toml``, one worker, shards of 25, tracemalloc):
+
+=======  ==============  ==========
+trials   traced peak     peak RSS
+=======  ==============  ==========
+25       18.02 MB        329 MB
+100      18.12 MB        329 MB
+400      18.39 MB        329 MB
+1600     19.13 MB        329 MB
+=======  ==============  ==========
+
+about 0.7 kB a trial (the summary rows), so 10^5 trials would add about
+70 MB to a peak RSS of about 330 MB (the interpreter, NumPy, SciPy, pandas,
+pyarrow). A shard's buffered events cost about 4 kB a trial of the shard
+(400-trial shards: 19.8 MB).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tracemalloc
+from pathlib import Path
+
+import pytest
+
+from acqsim.runner import run
+from acqsim.scenario import load_scenario
+from reliability_helpers import MEDIUM
+
+
+def _traced_peak(trials: int, out: Path, shard: int = 10) -> int:
+    sc = load_scenario(MEDIUM)
+    run(sc, trials=1, seed=1, out=None)  # configuration caches and imports warm
+    tracemalloc.start()
+    try:
+        result = run(sc, trials=trials, seed=1, out=out, shard_size=shard)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(result.trials) == trials
+    return peak
+
+
+def test_peak_memory_stays_flat_as_trials_grow(tmp_path: Path) -> None:
+    small = _traced_peak(10, tmp_path / "small")
+    large = _traced_peak(70, tmp_path / "large")
+    per_trial = (large - small) / 60
+    print(f"traced peak: 10 trials {small / 1e6:.2f} MB, 70 trials {large / 1e6:.2f} MB, "
+          f"{per_trial:.0f} B a trial")  # fmt: skip
+    assert per_trial < 5_000  # measured: about 700 B (the per-trial rows)
+    assert large < 64e6  # one shard's events and one detector piece
+
+
+_RSS = """
+import resource, sys, time
+from acqsim.runner import run
+from acqsim.scenario import load_scenario
+sc = load_scenario(sys.argv[1])
+t = time.perf_counter()
+r = run(sc, trials=int(sys.argv[2]), seed=1, out=sys.argv[3], shard_size=25)
+print(len(r.trials), time.perf_counter() - t,
+      resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+@pytest.mark.slow
+def test_table1_run_rss(tmp_path: Path) -> None:
+    """Peak RSS of a real Table-1 run of a few hundred trials (a fresh interpreter each)."""
+    rows = []
+    for trials in (50, 400):
+        proc = subprocess.run(
+            [sys.executable, "-c", _RSS, str(MEDIUM), str(trials), str(tmp_path / f"r{trials}")],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        n, wall, rss = proc.stdout.split()
+        rows.append((int(n), float(wall), int(rss)))
+    print("trials, wall s, peak RSS MB:", [(n, round(w, 1), r // 2**20) for n, w, r in rows])
+    (_, _, rss50), (_, _, rss400) = rows
+    assert rss400 < 1 << 30
+    assert rss400 - rss50 < 64 << 20
