@@ -43,12 +43,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
 from acqsim.errors import InputError
-from acqsim.eventlog import LogError, ShardInfo, read_metadata
+from acqsim.eventlog import LogError, ShardInfo, read_events, read_metadata
 from acqsim.runner import MANIFEST, trial_table
 from acqsim.scenario import Scenario, ScenarioError, scenario_from_dict
 from acqsim.theory import ModelPoint, model_point
@@ -204,11 +203,10 @@ def _read_shard(path: Path) -> tuple[ShardInfo, pd.DataFrame]:
     """Metadata and events of one shard; :class:`LogError` naming it if it is bad."""
     info = read_metadata(path)
     try:
-        table = pq.read_table(path)
-    except (OSError, pa.ArrowException) as exc:
+        df = read_events(path)
+    except pa.ArrowException as exc:  # a damaged data page behind a sound footer
         first = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
         raise LogError(f"{path}: not a readable Parquet file ({first})") from None
-    df = table.to_pandas()
     if len(df):
         lo, hi = int(df["trial"].min()), int(df["trial"].max())
         if lo < info.trial_start or hi >= info.trial_stop:
