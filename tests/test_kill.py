@@ -238,11 +238,6 @@ def test_sigkill_with_worker_processes_then_resume(
     _finish_and_compare(out, reference)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="runner: with --workers N, the fork server and pool workers outlive a SIGKILLed "
-    "parent (they finish their queued shards, then hang)",
-)
 def test_no_worker_outlives_a_killed_parent(tmp_path: Path) -> None:
     out = tmp_path / "orphans"
     proc = _start(_run_args(out, workers=2))

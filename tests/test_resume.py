@@ -301,3 +301,22 @@ def test_runner_rejects_bad_counts_from_python(tmp_path: Path) -> None:
         with pytest.raises(InputError, match=flag):
             run(sc, out=tmp_path / "x", **kwargs)  # type: ignore[arg-type]
     assert not (tmp_path / "x").exists()
+
+
+def test_a_second_run_into_a_locked_directory_is_refused(tmp_path: Path) -> None:
+    """While one run holds --out, another run into it ends with an InputError, writing nothing."""
+    import fcntl
+
+    from acqsim.errors import InputError
+    from acqsim.runner import LOCK
+
+    out = tmp_path / "busy"
+    out.mkdir()
+    with open(out / LOCK, "a+") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        with pytest.raises(InputError, match="another acqsim run"):
+            run(fast_scenario(), trials=1, seed=SEED, out=out, shard_size=SHARD)
+    assert not list(out.glob("shard-*"))
+    # once released, the run goes through
+    run(fast_scenario(), trials=1, seed=SEED, out=out, shard_size=SHARD)
+    assert list(out.glob("shard-*.parquet"))

@@ -18,6 +18,7 @@ per-trial table and the shard files are identical whichever runs them.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import json
@@ -44,6 +45,7 @@ from acqsim.scenario import Scenario, scenario_from_dict
 __all__ = ["RunResult", "run", "run_shard", "shard_ranges", "trial_table", "tune_allocator"]
 
 MANIFEST = "manifest.json"
+LOCK = ".acqsim.lock"
 DEFAULT_SHARD = 25
 TRIAL_COLUMNS = (
     "trial",
@@ -411,53 +413,80 @@ def run(
     cfg = EngineConfig.from_scenario(scenario, sampling=sampling, seed=seed)
     out_path = Path(out) if out is not None else None
     ranges = shard_ranges(n, shard_size)
-    done: dict[tuple[int, int], pd.DataFrame] = {}
-    if out_path is not None:
-        manifest = _manifest(scenario, seed, n, shard_size, sampling)
-        _prepare_dir(out_path, manifest, overwrite)
-        for a, b in ranges:
-            rows = _existing_shard(
-                out_path / shard_name(a, b),
-                seed,
-                a,
-                b,
-                cfg.fou,
-                scenario_toml=scenario.to_toml(),
-                sampling=sampling,
-            )
-            if rows is not None:
-                done[(a, b)] = _typed(rows)
-    todo = [r for r in ranges if r not in done]
-    values = scenario.values
-    out_str = None if out_path is None else str(out_path)
-    prog = _progress(n, sum(b - a for a, b in done), quiet)
-    # in this process the bar moves trial by trial, otherwise shard by shard
-    local = _in_process(todo, workers, dask)
-    cpu_s = 0.0
-    per_trial = prog.advance if prog is not None and local else None
-    try:
-        shards = _execute(todo, values, cfg, out_str, workers, dask, per_trial)
-        for (a, b), rows, cpu in shards:
-            done[(a, b)] = _typed(pd.DataFrame(rows, columns=list(TRIAL_COLUMNS)))
-            cpu_s += cpu
-            if prog is not None and not local:
-                prog.advance(b - a)
-            if on_shard is not None:
-                on_shard(a, b)
-    finally:
-        if prog is not None:
-            prog.stop()
-    table = pd.concat([done[r] for r in ranges], ignore_index=True)
-    table = table.sort_values("trial").reset_index(drop=True)
-    return RunResult(
-        trials=table,
-        config=cfg,
-        out=out_path,
-        wall_s=time.perf_counter() - t_start,
-        shards_run=len(todo),
-        shards_reused=len(ranges) - len(todo),
-        cpu_s=cpu_s,
-    )
+    with _dir_lock(out_path):
+        done: dict[tuple[int, int], pd.DataFrame] = {}
+        if out_path is not None:
+            manifest = _manifest(scenario, seed, n, shard_size, sampling)
+            _prepare_dir(out_path, manifest, overwrite)
+            for a, b in ranges:
+                rows = _existing_shard(
+                    out_path / shard_name(a, b),
+                    seed,
+                    a,
+                    b,
+                    cfg.fou,
+                    scenario_toml=scenario.to_toml(),
+                    sampling=sampling,
+                )
+                if rows is not None:
+                    done[(a, b)] = _typed(rows)
+        todo = [r for r in ranges if r not in done]
+        values = scenario.values
+        out_str = None if out_path is None else str(out_path)
+        prog = _progress(n, sum(b - a for a, b in done), quiet)
+        # in this process the bar moves trial by trial, otherwise shard by shard
+        local = _in_process(todo, workers, dask)
+        cpu_s = 0.0
+        per_trial = prog.advance if prog is not None and local else None
+        try:
+            shards = _execute(todo, values, cfg, out_str, workers, dask, per_trial)
+            for (a, b), rows, cpu in shards:
+                done[(a, b)] = _typed(pd.DataFrame(rows, columns=list(TRIAL_COLUMNS)))
+                cpu_s += cpu
+                if prog is not None and not local:
+                    prog.advance(b - a)
+                if on_shard is not None:
+                    on_shard(a, b)
+        finally:
+            if prog is not None:
+                prog.stop()
+        table = pd.concat([done[r] for r in ranges], ignore_index=True)
+        table = table.sort_values("trial").reset_index(drop=True)
+        return RunResult(
+            trials=table,
+            config=cfg,
+            out=out_path,
+            wall_s=time.perf_counter() - t_start,
+            shards_run=len(todo),
+            shards_reused=len(ranges) - len(todo),
+            cpu_s=cpu_s,
+        )
+
+
+@contextlib.contextmanager
+def _dir_lock(out: Path | None) -> Iterator[None]:
+    """Hold an exclusive lock on a run directory for the whole run.
+
+    Two runs writing into one directory would race on its shards; the second
+    one ends with a clear error instead.
+    """
+    if out is None:
+        yield
+        return
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    import fcntl
+
+    with open(out / LOCK, "a+") as fh:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"--out {out}: another acqsim run is writing into it") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def _worker_count(workers: int | None) -> int:
@@ -510,7 +539,12 @@ def _execute(
     # workers fork from a server that has imported the runner (and NumPy, SciPy,
     # pandas, pyarrow) once; a no-op if this process's server already runs
     ctx.set_forkserver_preload([__name__])
-    pool = ProcessPoolExecutor(max_workers=min(_worker_count(workers), len(todo)), mp_context=ctx)
+    pool = ProcessPoolExecutor(
+        max_workers=min(_worker_count(workers), len(todo)),
+        mp_context=ctx,
+        initializer=_watch_parent,
+        initargs=(os.getpid(),),
+    )
     try:
         futures: dict[Future[tuple[list[dict[str, Any]], float]], tuple[int, int]] = {
             pool.submit(_timed_shard, values, a, b, out, cfg): (a, b) for a, b in todo
@@ -520,6 +554,31 @@ def _execute(
     finally:
         # on an error or an interrupt, drop the shards not yet started
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _watch_parent(parent: int, period_s: float = 0.5) -> None:
+    """In a pool worker: exit when the process that started the run is gone.
+
+    A killed ``acqsim run`` (SIGKILL, the OOM killer) cannot shut its pool
+    down; without this its workers would go on writing shards and then hang.
+    """
+    import threading
+
+    spawner = os.getppid()  # the fork server, which ends with the run
+
+    def watch() -> None:
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != spawner:
+                os._exit(1)
+            try:
+                os.kill(parent, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:  # pragma: no cover - pid reused by another user
+                os._exit(1)
+
+    threading.Thread(target=watch, name="acqsim-parent-watch", daemon=True).start()
 
 
 class _DaskFuture(Protocol):
