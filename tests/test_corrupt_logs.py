@@ -253,9 +253,9 @@ def test_random_byte_damage_never_escapes_as_a_traceback(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="eventlog writes Parquet without page checksums: some byte damage in a data "
-    "page reads back as different numbers without an error (write_page_checksum=True "
-    "and page_checksum_verification=True would catch it)",
+    reason="shards carry Parquet page checksums (verified on reading), which catch damage "
+    "in data pages; damage in the file footer (column-chunk metadata) is not checksummed "
+    "and a few such single-byte flips still read back as different numbers",
 )
 def test_single_byte_damage_is_detected_or_harmless(good_run: Path, tmp_path: Path) -> None:
     path = good_run / VICTIM

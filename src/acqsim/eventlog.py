@@ -167,7 +167,8 @@ def write_shard(
     table = table.replace_schema_metadata({META_KEY: json.dumps(meta, default=_jsonable)})
     tmp = path.with_name(path.name + ".tmp")
     try:
-        pq.write_table(table, tmp, compression="zstd")
+        # page checksums: damage inside a data page is an error on reading, not new numbers
+        pq.write_table(table, tmp, compression="zstd", write_page_checksum=True)
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -188,7 +189,7 @@ def read_metadata(path: str | Path) -> ShardInfo:
     path = Path(path)
     try:
         schema = pq.read_schema(path)
-    except (OSError, pa.ArrowInvalid) as exc:
+    except (OSError, pa.ArrowException) as exc:
         raise LogError(f"{path}: not a readable Parquet file ({_short(exc)})") from None
     raw = (schema.metadata or {}).get(META_KEY)
     if raw is None:
@@ -205,15 +206,18 @@ def read_metadata(path: str | Path) -> ShardInfo:
     missing = _REQUIRED - set(schema.names)
     if missing:
         raise LogError(f"{path}: missing columns {', '.join(sorted(missing))}")
-    return ShardInfo(
-        schema_version=version,
-        package_version=str(meta.get("package_version", "?")),
-        seed=int(meta["seed"]),
-        trial_start=int(meta["trial_start"]),
-        trial_stop=int(meta["trial_stop"]),
-        scenario_toml=str(meta["scenario_toml"]),
-        parameters=dict(meta.get("parameters", {})),
-    )
+    try:
+        return ShardInfo(
+            schema_version=version,
+            package_version=str(meta.get("package_version", "?")),
+            seed=int(meta["seed"]),
+            trial_start=int(meta["trial_start"]),
+            trial_stop=int(meta["trial_stop"]),
+            scenario_toml=str(meta["scenario_toml"]),
+            parameters=dict(meta.get("parameters", {})),
+        )
+    except (ValueError, KeyError, TypeError, AttributeError):
+        raise LogError(f"{path}: corrupt acqsim metadata") from None
 
 
 def _short(exc: BaseException) -> str:
@@ -228,8 +232,8 @@ def read_events(paths: str | Path | Iterable[str | Path]) -> pd.DataFrame:
     for p in paths:
         read_metadata(p)
         try:
-            table = pq.read_table(p)
-        except (OSError, pa.ArrowInvalid) as exc:
+            table = pq.read_table(p, page_checksum_verification=True)
+        except (OSError, pa.ArrowException) as exc:
             raise LogError(f"{p}: not a readable Parquet file ({_short(exc)})") from None
         frames.append(table.to_pandas())
     if not frames:
