@@ -84,7 +84,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     result = analysis.analyze_path(args.run_dir, skip_bad=args.skip_bad)
     if isinstance(result, analysis.SweepAnalysis):
-        return _print_sweep(result, args, _fmt, _table, dump_json)
+        return _print_sweep(result, args)
     written: list[Path] = []
     if args.plots:
         d = _plot_dir(args.plots)
@@ -112,8 +112,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_sweep(sa: Any, args: argparse.Namespace, _fmt: Any, _table: Any, dump_json: Any) -> int:
+def _print_sweep(sa: Any, args: argparse.Namespace) -> int:
     from acqsim import analysis
+    from acqsim.cli import _fmt, _table, dump_json
 
     d = _plot_dir(args.plots) if args.plots else sa.path
     written = [analysis.save_figure(analysis.sweep_figure(sa), d / "sweep-analysis.png")]
@@ -228,9 +229,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except PermissionError as exc:
         raise InputError(f"--out {args.out}: cannot write ({exc.strerror})") from None
     ns = argparse.Namespace(json=args.json, plots=None, html=None, skip_bad=False)
-    from acqsim.cli import _fmt, _table, dump_json
-
-    return _print_sweep(analysis.analyze_sweep(args.out), ns, _fmt, _table, dump_json)
+    return _print_sweep(analysis.analyze_sweep(args.out), ns)
 
 
 # --------------------------------------------------------------- timeline ---
