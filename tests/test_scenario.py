@@ -295,12 +295,12 @@ BAD_FILES: list[tuple[str, Edit, list[str]]] = [
     (
         "bandwidth-above-nyquist",
         lambda t: set_line(t, "bandwidth_Hz", "6000.0"),
-        ["vibration.bandwidth_Hz", "Nyquist"],
+        ["vibration.bandwidth_Hz", "quarter of the detector sample rate"],
     ),
     (
         "bandwidth-at-nyquist",
         lambda t: set_line(t, "bandwidth_Hz", "5000.0"),
-        ["vibration.bandwidth_Hz", "Nyquist"],
+        ["vibration.bandwidth_Hz", "quarter of the detector sample rate"],
     ),
     (
         "window-below-one-sample",
@@ -380,7 +380,7 @@ BAD_FLAGS: list[tuple[str, list[str], list[str]]] = [
     (
         "set-nyquist",
         ["--set", "detector.sample_rate_kHz=0.1"],
-        ["vibration.bandwidth_Hz", "Nyquist"],
+        ["vibration.bandwidth_Hz", "quarter of the detector sample rate"],
     ),
     ("set-second-bad", ["--set", "scan.fou_mrad=2", "--set", "run.seed=x"], ["run.seed"]),
     ("unknown-flag", ["--bogus"], ["--bogus"]),

@@ -150,7 +150,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "alpha": _k("float", "large-scale effective number alpha", _positive, required=False),
         "beta": _k("float", "small-scale effective number beta", _positive, required=False),
         "rytov_variance": _k(
-            "float", "Rytov variance (0: no scintillation)", _nonneg, required=False
+            "float",
+            "Rytov variance (0: no scintillation)",
+            lambda x: None if 0 <= x <= 100 else f"must be in [0, 100] (got {x!r})",
+            required=False,
         ),
         "coherence_time_ms": _k("float", "turbulence coherence time", _positive),
     },
@@ -283,11 +286,12 @@ def _cross_checks(c: dict[str, dict[str, Any]], source: str) -> None:
         )
     fs = c["detector"]["sample_rate_kHz"] * 1e3
     bw = c["vibration"]["bandwidth_Hz"]
-    if c["vibration"]["std_urad"] > 0 and bw >= fs / 2:
+    if c["vibration"]["std_urad"] > 0 and bw > fs / 4:
+        # the jitter is drawn at >= 4 B and upsampled to f_s (acqsim.vibration)
         raise ScenarioError(
             source,
             "vibration.bandwidth_Hz",
-            f"must be below the detector Nyquist rate {fs / 2:g} Hz (got {bw:g})",
+            f"must be at most a quarter of the detector sample rate, {fs / 4:g} Hz (got {bw:g})",
         )
     window_samples = c["detector"]["snr_window_s"] * fs
     if window_samples < 1:
