@@ -125,12 +125,6 @@ CORRUPTIONS = [
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="analysis.load_run does not check that no trial is in two shards: a copy of a "
-    "shard (under another shard's name or any *.parquet name) ends in a pandas "
-    "ValueError traceback (cannot reindex on an axis with duplicate labels)",
-)
 @pytest.mark.parametrize("name", [VICTIM, "shard-000000004-000000006 (copy).parquet"])
 def test_a_copied_shard_is_named(
     capsys: pytest.CaptureFixture[str], run_dir: Path, name: str

@@ -231,7 +231,11 @@ def load_run(path: str | Path, *, skip_bad: bool = False) -> RunLog:
     if not root.is_dir():
         raise InputError(f"{root}: not a directory")
     manifest = _read_manifest(root)
-    files = sorted(p for p in root.glob("*.parquet") if p.is_file())
+    # files named like a runner shard first, so that a copy under another name is the one named
+    files = sorted(
+        (p for p in root.glob("*.parquet") if p.is_file()),
+        key=lambda p: (not p.name.startswith("shard-") or " " in p.name, p.name),
+    )
     if not files:
         raise InputError(f"{root}: no shards (*.parquet) in this directory")
     ref_hash = None if manifest is None else manifest.get("scenario_hash")
@@ -247,6 +251,17 @@ def load_run(path: str | Path, *, skip_bad: bool = False) -> RunLog:
             if ref_hash is not None and (scen.content_hash != ref_hash or info.seed != ref_seed):
                 src = "manifest.json" if manifest is not None else good[0][0].name
                 raise LogError(f"{f}: a shard of another run (scenario or seed differ from {src})")
+            for g, other, _, _ in good:
+                if info.trial_start < other.trial_stop and other.trial_start < info.trial_stop:
+                    raise LogError(
+                        f"{f}: trials {info.trial_start}-{info.trial_stop - 1} are also in "
+                        f"{g.name} (a copied or duplicated shard)"
+                    )
+            if (
+                not df.empty
+                and not df["trial"].between(info.trial_start, info.trial_stop - 1).all()
+            ):
+                raise LogError(f"{f}: rows outside the shard's trial range")
         except LogError as exc:
             if not skip_bad:
                 raise InputError(str(exc)) from None
