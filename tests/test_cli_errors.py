@@ -498,11 +498,6 @@ def test_sweep_out_is_a_file(capsys: pytest.CaptureFixture[str], tmp_path: Path)
     one_error(capsys, [*argv, "--out", str(f / "x")], f"--out {f / 'x'}")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="analysis.sweep writes sweep.json and point directories into a run directory; "
-    "analyze then reads it as a sweep and the run is hidden",
-)
 def test_sweep_into_a_run_directory_is_refused(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, small_run: Path
 ) -> None:
@@ -516,11 +511,6 @@ def test_sweep_into_a_run_directory_is_refused(
     assert not (out / "sweep.json").exists()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="cli_analysis.cmd_sweep does not check the points' engine inputs "
-    "(cli_run.check_engine_inputs): a bad PSD file ends in a ValueError traceback",
-)
 def test_sweep_with_a_bad_psd_file(tmp_path: Path) -> None:
     psd = tmp_path / "jitter.csv"
     psd.write_text(HEADER + "1,1e-12\n2,oops\n")

@@ -203,6 +203,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     base = _scenario(args)
     grid = [(k.strip(), analysis.expand_values(v)) for k, v in zip(params, values, strict=True)]
     points = analysis.sweep_points(base, grid)  # validate every point before running
+    from acqsim.cli_run import check_engine_inputs
+
+    for p in points:
+        check_engine_inputs(p.scenario)  # a bad PSD file or jitter band: one line, exit 2
+    out_dir = Path(args.out)
+    if (out_dir / "manifest.json").exists():
+        raise InputError(f"--out {out_dir}: holds a run (manifest.json), not a sweep")
     quiet = args.quiet or args.json
 
     def progress(p: Any, result: Any) -> None:
