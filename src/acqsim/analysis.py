@@ -826,7 +826,7 @@ def _theory_curve(
     grid: list[float] = []
     for x in dense:
         try:
-            scen = base.with_overrides({key: float(x), **fixed})
+            scen = base.with_overrides({key: float(x), **{str(k): v for k, v in fixed.items()}})
         except ScenarioError:
             continue
         mp = model_point(scen)

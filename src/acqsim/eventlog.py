@@ -239,4 +239,5 @@ def read_events(paths: str | Path | Iterable[str | Path]) -> pd.DataFrame:
     if not frames:
         return pd.DataFrame({c: pd.Series(dtype=object) for c in COLUMNS})
     df = pd.concat(frames, ignore_index=True)
-    return df.sort_values("trial", kind="stable").reset_index(drop=True)
+    ordered: pd.DataFrame = df.sort_values("trial", kind="stable").reset_index(drop=True)
+    return ordered

@@ -440,8 +440,8 @@ def run(
         per_trial = prog.advance if prog is not None and local else None
         try:
             shards = _execute(todo, values, cfg, out_str, workers, dask, per_trial)
-            for (a, b), rows, cpu in shards:
-                done[(a, b)] = _typed(pd.DataFrame(rows, columns=list(TRIAL_COLUMNS)))
+            for (a, b), shard_rows, cpu in shards:
+                done[(a, b)] = _typed(pd.DataFrame(shard_rows, columns=list(TRIAL_COLUMNS)))
                 cpu_s += cpu
                 if prog is not None and not local:
                     prog.advance(b - a)

@@ -242,28 +242,28 @@ def timeline_figure(events: pd.DataFrame, parameters: dict[str, Any]) -> Figure:
     for link in links:
         w = windows[windows["link"] == link]
         y = np.maximum(w["window_snr"].to_numpy(dtype=float), floor)
-        ok = w["snr_ok"].fillna(False).to_numpy(dtype=bool)
+        reached = w["snr_ok"].fillna(False).to_numpy(dtype=bool)
         ax.plot(
-            w["t_s"][~ok] / sc,
-            y[~ok],
+            w["t_s"][~reached] / sc,
+            y[~reached],
             "o",
             ms=4,
             color=_LINK_COLOR[link],
             alpha=0.7,
             label=f"link {link}: max averaged SNR of a stretch",
         )
-        if ok.any():
+        if reached.any():
             ax.plot(
-                w["t_s"][ok] / sc,
-                y[ok],
+                w["t_s"][reached] / sc,
+                y[reached],
                 "D",
                 ms=6,
                 color=_LINK_COLOR[link],
                 mec="k",
                 label=f"link {link}: reached Q",
             )
-    det = ev[ev["event"] == "detect"]
-    for _, r in det.iterrows():
+    detects = ev[ev["event"] == "detect"]
+    for _, r in detects.iterrows():
         fov = bool(r["in_fov"]) if pd.notna(r["in_fov"]) else True
         ax.axvline(
             float(r["t_s"]) / sc, color=_LINK_COLOR[int(r["link"])], lw=0.8, ls="-" if fov else ":"
