@@ -226,15 +226,26 @@ def test_sigkill_with_worker_processes_then_resume(
     terminal closing would), three times."""
     out = tmp_path / "killed-pool"
     rng = random.Random(KILL_SEED + 1)
+    kills = 0
     for _ in range(3):
+        # kill once the pool has written a new shard, plus a seeded random delay, so that
+        # the moment falls mid-run whatever the machine's speed
+        before = len(list(out.glob("shard-*.parquet")))
         proc = _start(_run_args(out, workers=2))
-        try:
-            proc.wait(timeout=rng.uniform(2.0, 5.0))
-        except subprocess.TimeoutExpired:
-            pass
-        assert proc.poll() is None, "finished before the kill"
+        deadline = time.monotonic() + 120
+        while (
+            proc.poll() is None
+            and len(list(out.glob("shard-*.parquet"))) <= before
+            and time.monotonic() < deadline
+        ):
+            time.sleep(0.02)
+        time.sleep(rng.uniform(0.0, 0.3))
+        if proc.poll() is not None:
+            break
         _kill_group(proc.pid)
+        kills += 1
         _assert_only_complete_shards(out, TRIALS, SHARD)
+    assert kills >= 2, f"only {kills} kill(s) fell before the run finished"
     _finish_and_compare(out, reference)
 
 
