@@ -29,7 +29,7 @@ physics modules and never imports :mod:`acqsim.theory`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -456,12 +456,6 @@ class Recorder:
 
     def emit_link(self, lf: LinkField, event: str, *, t: float, **facts: Any) -> None:
         self.emit(lf.detector_terminal, event, self.t0 + t, link=lf.link, **facts)
-
-
-@dataclass
-class _FieldState:
-    links: list[LinkField] = field(default_factory=list)
-    winner: LinkField | None = None
 
 
 def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: simpy.Event) -> Any:
