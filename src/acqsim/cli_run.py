@@ -74,15 +74,9 @@ def register(sub: Any) -> None:
     cli_analysis.register(sub)
 
 
-def _mean_sem(values: Any) -> tuple[float, float]:
-    n = len(values)
-    mean = float(values.mean())
-    sem = float(values.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
-    return mean, sem
-
-
 def run_summary(result: Any) -> dict[str, Any]:
     """The ``acqsim run --json`` object for a :class:`acqsim.runner.RunResult`."""
+    from acqsim.analysis import mean_interval
     from acqsim.theory import model_point
 
     cfg = result.config
@@ -100,8 +94,8 @@ def run_summary(result: Any) -> dict[str, Any]:
             "energy_J": ptc.stare_energy_J if stare else ptc.dual_energy_J,
             "time_s": ptc.stare_time_s if stare else ptc.dual_time_s,
         }
-    e_mean, e_sem = _mean_sem(tr["energy_J"])
-    t_mean, t_sem = _mean_sem(tr["time_s"])
+    e_mean, e_sem, _, _ = mean_interval(tr["energy_J"])
+    t_mean, t_sem, _, _ = mean_interval(tr["time_s"])
     return {
         "trials": int(len(tr)),
         "mode": cfg.mode,
