@@ -1,7 +1,7 @@
 """Shared helpers of the paper-reproduction scripts (analysis/fig*.py, table2.py).
 
 Each script builds a list of :class:`Point` (scenario overrides of one of the
-Table-1 scenarios), simulates them with :func:`acqsim.runner.run` into
+Table-1 scenarios), simulates them with :func:`acqsim.runner.run.run` into
 ``OUTDIR/runs/<point>/`` (resumable: run again to continue), reads the event
 logs back with :mod:`acqsim.analysis` and writes one CSV row a point beside
 the closed forms of :mod:`acqsim.theory`.
@@ -26,10 +26,11 @@ matplotlib.use("Agg")
 
 import pandas as pd
 
-from acqsim.analysis import analyze_log, load_run, summary_row
-from acqsim.analysis import write_csv as analysis_write_csv
+from acqsim.analysis.compare import analyze_log, summary_row
+from acqsim.analysis.reading import load_run
+from acqsim.analysis.report import write_csv as analysis_write_csv
 from acqsim.atomic import atomic_path
-from acqsim.runner import run
+from acqsim.runner.run import run
 from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
 from acqsim.theory import model_point
 
@@ -148,7 +149,7 @@ def theory(scenario: Scenario, mode: str | None = None) -> dict[str, float]:
 
 
 def write_csv(df: pd.DataFrame, path: Path) -> Path:
-    """Write a table as CSV, atomically (:func:`acqsim.analysis.write_csv`)."""
+    """Write a table as CSV, atomically (:func:`acqsim.analysis.report.write_csv`)."""
     return analysis_write_csv(df, path)
 
 

@@ -3,7 +3,7 @@
 (a) scan-stare, (b) dual-scan; curves for combinations of turbulence (weak,
 medium), beam divergence omega and coverage factor tau, U/kappa = 1.3; the
 optimum pitch d_opt = sqrt(omega^2 + 4 sigma^2)/(2 tau) (eq. 21) is marked.
-Theory: eqs. (19) and (34); simulation: acqsim.runner.run at each point.
+Theory: eqs. (19) and (34); simulation: acqsim.runner.run.run at each point.
 
     python analysis/fig4.py --out OUTDIR [--trials N] [--quick]
 """

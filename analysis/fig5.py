@@ -14,8 +14,8 @@ import _common as c
 import matplotlib.pyplot as plt
 import numpy as np
 
-from acqsim.analysis import load_run
-from acqsim.runner import trial_table
+from acqsim.analysis.reading import load_run
+from acqsim.runner.shards import trial_table
 from acqsim.theory import pitch_opt
 
 MODES = ("scan-stare", "dual-scan")

@@ -8,7 +8,7 @@ Three studies (analysis/REALISM.md quotes their numbers):
 (b) Fig. 7 re-run (dual-scan, v = 10 urad/s, T_stat = 1 s) with the
     low-frequency preset ``lowfreq-gauss-markov-1Hz`` (a Lorentzian with a
     1 Hz corner) beside the flat 100 Hz band, sigma = 5, 10, 20 urad.
-(c) Closed form only (exact integration, acqsim.pointing): E_M and E~_M
+(c) Closed form only (exact integration, acqsim.physics.pointing): E_M and E~_M
     against the axis ratio s_x / s_y and against the bias at a fixed total
     second moment E|offset|^2 = 2 kappa^2 (kappa = 1 mrad), at U = 1.3 mrad and
     at the numeric optimum U. (The simulated fields-inside-U fraction matches

@@ -17,8 +17,8 @@ from pathlib import Path
 import _common as c
 import pandas as pd
 
-from acqsim.analysis.control_variates import paired_runs, run_cv_fields, run_model
-from acqsim.runner import run
+from acqsim.analysis.cv.runs import paired_runs, run_cv_fields, run_model
+from acqsim.runner.run import run
 from acqsim.theory import model_point, pitch_opt
 
 TAUS_FULL = (0.5, 0.45, 0.4, 0.35, 0.3)

@@ -3,9 +3,9 @@
 Run ``python benchmarks/sample_cost.py``; prints JSON on stdout: the median over
 repeats of the nanoseconds per generated detector sample for
 
-* ``vibration_2axes``: :meth:`acqsim.vibration.VibrationModel.window`
+* ``vibration_2axes``: :meth:`acqsim.physics.vibration.VibrationModel.window`
   (σ = 10 µrad, 100 Hz band, 10 kHz), both axes, random numbers included;
-* ``turbulence``: :meth:`acqsim.turbulence.TurbulenceModel.window`
+* ``turbulence``: :meth:`acqsim.physics.turbulence.TurbulenceModel.window`
   (α = 4.39, β = 2.56, γ = 0.5, coherence time 10 ms);
 * ``snr_step``: ``snr = k exp(-2 φ²/ω²) h`` with ``φ² = (x - x0)² + (y - y0)²``
   followed by a trailing moving average over 10 000 samples (cumulative sum);
@@ -27,9 +27,10 @@ import numpy as np
 import scipy
 from numpy.typing import NDArray
 
+from acqsim.physics.turbulence import TurbulenceModel
+from acqsim.physics.vibration import VibrationModel
+from acqsim.scan import spiral
 from acqsim.streams import BlockStream, stream_key
-from acqsim.turbulence import TurbulenceModel
-from acqsim.vibration import VibrationModel
 
 WINDOW = 200_000  # detector samples per window
 AVERAGE = 10_000  # samples in the moving average (T_stat = 1 s at 10 kHz)
@@ -79,8 +80,8 @@ def main() -> None:
     # the engine's own stretch evaluation (positions + jitter + turbulence + SNR + window means)
     from pathlib import Path
 
-    from acqsim import geometry
-    from acqsim.engine import EngineConfig, LinkField
+    from acqsim.engine.config import EngineConfig
+    from acqsim.engine.link import LinkField
     from acqsim.scenario import load_scenario
 
     root = Path(__file__).resolve().parents[1]
@@ -91,7 +92,7 @@ def main() -> None:
         return link.evaluate(n0 + AVERAGE - 1, n0 + WINDOW - 1)
 
     def positions(n0: int) -> object:
-        return geometry.sample_positions(n0, n0 + WINDOW, FS, cfg.pitch, cfg.speed)
+        return spiral.sample_positions(n0, n0 + WINDOW, FS, cfg.pitch, cfg.speed)
 
     result = {
         "window_samples": WINDOW,

@@ -10,7 +10,7 @@ Sections
 --------
 ``table1``
     Table 1, medium turbulence (``scenarios/geo_ground_medium.toml``), scan-stare
-    and dual-scan, ``windowed`` sampling. :func:`acqsim.runner.run` with
+    and dual-scan, ``windowed`` sampling. :func:`acqsim.runner.run.run` with
     ``out=None``, the same trials and seed with 1 worker (in this process) and
     with 2 worker processes, repeated alternately; the best repeat of each
     counts (the least disturbed by other load) and all are listed. Beside it,
@@ -87,10 +87,15 @@ import numpy as np
 import pandas as pd
 import scipy
 
-from acqsim import __version__, engine, geometry, runner, streams
-from acqsim.engine import EngineConfig, LinkField, simulate_trial
-from acqsim.events import EventRecorder
+from acqsim import runner, streams
+from acqsim.engine import config, link, mission
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.link import LinkField
+from acqsim.engine.mission import simulate_trial
+from acqsim.io.events import EventRecorder
+from acqsim.scan import passes
 from acqsim.scenario import Scenario, load_scenario
+from acqsim.version import __version__
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE1 = ROOT / "scenarios" / "geo_ground_medium.toml"
@@ -185,8 +190,8 @@ def instrumented() -> Iterator[dict[str, Any]]:
         "fields": [],
     }
     init, evaluate = LinkField.__init__, LinkField.evaluate
-    find_passes, stream_init = geometry.find_passes, streams.BlockStream.__init__
-    emit = engine.Recorder.emit
+    find_passes, stream_init = passes.find_passes, streams.BlockStream.__init__
+    emit = mission.Recorder.emit
 
     def timed_init(self: LinkField, cfg: EngineConfig, trial: int, fld: int, link: int) -> None:
         t = time.perf_counter()
@@ -194,7 +199,7 @@ def instrumented() -> Iterator[dict[str, Any]]:
         stats["setup_s"] += time.perf_counter() - t
         stats["fields"].append((trial, fld, self))
 
-    def timed_evaluate(self: LinkField, e0: int, e1: int) -> engine.StretchResult:
+    def timed_evaluate(self: LinkField, e0: int, e1: int) -> link.StretchResult:
         t = time.perf_counter()
         res = evaluate(self, e0, e1)
         stats["evaluate_s"] += time.perf_counter() - t
@@ -218,17 +223,17 @@ def instrumented() -> Iterator[dict[str, Any]]:
 
     LinkField.__init__ = timed_init  # type: ignore[method-assign]
     LinkField.evaluate = timed_evaluate  # type: ignore[method-assign]
-    geometry.find_passes = timed_passes
+    passes.find_passes = timed_passes
     streams.BlockStream.__init__ = timed_stream  # type: ignore[method-assign]
-    engine.Recorder.emit = timed_emit  # type: ignore[method-assign]
+    mission.Recorder.emit = timed_emit  # type: ignore[method-assign]
     try:
         yield stats
     finally:
         LinkField.__init__ = init  # type: ignore[method-assign]
         LinkField.evaluate = evaluate  # type: ignore[method-assign]
-        geometry.find_passes = find_passes
+        passes.find_passes = find_passes
         streams.BlockStream.__init__ = stream_init  # type: ignore[method-assign]
-        engine.Recorder.emit = emit  # type: ignore[method-assign]
+        mission.Recorder.emit = emit  # type: ignore[method-assign]
 
 
 def minimum_window_ends(lf: LinkField, upto: int) -> int:
@@ -793,7 +798,7 @@ def main(argv: list[str] | None = None) -> int:
             "startup": start,
             "pool_cold_start_s": cold,
         },
-        "kernel": engine.EngineConfig.from_scenario(base).kernel,
+        "kernel": config.EngineConfig.from_scenario(base).kernel,
         "targets": targets,
         "total_s": time.perf_counter() - t_all,
     }

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from acqsim.eventlog import read_events
+from acqsim.io.eventlog import read_events
 from acqsim.scenario import Scenario, load_scenario
 from conftest import MEDIUM
 

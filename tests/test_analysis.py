@@ -15,12 +15,14 @@ import pytest
 from matplotlib.figure import Figure
 from scipy import integrate, stats
 
-from acqsim import analysis
+from acqsim.analysis import compare, figures, reading, report, statistics
 from acqsim.cli import main
 from acqsim.cli.format import fmt
 from acqsim.errors import InputError
-from acqsim.eventlog import META_KEY, EventRecorder, write_shard
-from acqsim.runner import LEGACY_MANIFEST, MANIFEST, run, shard_name
+from acqsim.io.eventlog import META_KEY, write_shard
+from acqsim.io.events import EventRecorder
+from acqsim.runner.run import LEGACY_MANIFEST, MANIFEST, run
+from acqsim.runner.shards import shard_name
 from acqsim.scenario import Scenario, load_scenario
 from acqsim.theory import model_point
 from conftest import ROOT
@@ -160,7 +162,7 @@ def write_synthetic(
 
 
 def test_synthetic_log_gives_the_constructed_numbers(tmp_path: Path) -> None:
-    a = analysis.analyze_log(analysis.load_run(write_synthetic(tmp_path / "run")))
+    a = compare.analyze_log(reading.load_run(write_synthetic(tmp_path / "run")))
     s = a.summary
     e = np.array([10.0, 30.0, 50.0, 70.0])
     assert s["trials"] == 4 and s["complete"]
@@ -175,7 +177,7 @@ def test_synthetic_log_gives_the_constructed_numbers(tmp_path: Path) -> None:
     # fields inside U: 5 (trial 2 field 0 is outside), of which 4 passed the SNR test
     assert s["P_SNR"]["fields_in_fou"] == 5
     assert s["P_SNR"]["simulated"] == pytest.approx(0.8)
-    lo, hi = analysis.wilson_interval(4, 5)
+    lo, hi = statistics.wilson_interval(4, 5)
     assert s["P_SNR"]["ci95"] == pytest.approx([lo, hi])
     assert 0.3 < lo < 0.8 < hi <= 1.0
 
@@ -191,7 +193,7 @@ def test_synthetic_log_gives_the_constructed_numbers(tmp_path: Path) -> None:
     assert s["consistency"]["energy"] == pytest.approx(
         1 - abs(40.0 - pt.stare_energy_J) / pt.stare_energy_J
     )
-    ks = stats.kstest(e, lambda x: analysis.energy_cdf(x, pt, "scan-stare"))
+    ks = stats.kstest(e, lambda x: compare.energy_cdf(x, pt, "scan-stare"))
     assert s["KS"]["statistic"] == pytest.approx(ks.statistic)
 
 
@@ -208,15 +210,15 @@ def test_energy_cdf_is_a_distribution_with_the_closed_form_mean(
     k = 1.0 if mode == "scan-stare" else 2.0
     cycle = k * (pt.e_fou_J + pt.reset_energy_J)
     grid = np.linspace(0, 150 * cycle, 30001)
-    f = analysis.energy_cdf(grid, pt, mode)
+    f = compare.energy_cdf(grid, pt, mode)
     assert f[0] == 0.0 and np.all(np.diff(f) >= -1e-15) and f[-1] > 0.999
     # renewal: after n whole cycles the trial has survived n failed fields
     p_fail = 1 - (pt.p_s if mode == "scan-stare" else pt.dual_p_s)
-    assert analysis.energy_cdf([2 * cycle], pt, mode)[0] == pytest.approx(1 - p_fail**2)
+    assert compare.energy_cdf([2 * cycle], pt, mode)[0] == pytest.approx(1 - p_fail**2)
     cycles = math.ceil(math.log(1e-10) / math.log(p_fail))
     mean = sum(
         integrate.quad(
-            lambda e: 1 - analysis.energy_cdf([e], pt, mode)[0],
+            lambda e: 1 - compare.energy_cdf([e], pt, mode)[0],
             j * cycle,
             (j + 1) * cycle,
             limit=200,
@@ -228,14 +230,14 @@ def test_energy_cdf_is_a_distribution_with_the_closed_form_mean(
 
 
 def test_mean_interval_and_wilson() -> None:
-    m, sem, lo, hi = analysis.mean_interval([1.0, 2.0, 3.0])
+    m, sem, lo, hi = statistics.mean_interval([1.0, 2.0, 3.0])
     assert (m, sem) == pytest.approx((2.0, 1.0 / math.sqrt(3)))
     assert hi - lo == pytest.approx(2 * 1.959964 * sem)
-    assert math.isnan(analysis.mean_interval([5.0])[2])
-    lo, hi = analysis.wilson_interval(10, 10)
+    assert math.isnan(statistics.mean_interval([5.0])[2])
+    lo, hi = statistics.wilson_interval(10, 10)
     assert hi == 1.0 and 0.65 < lo < 0.75  # exactly 1: error bars never negative
-    assert analysis.wilson_interval(0, 7)[0] == 0.0
-    assert all(math.isnan(x) for x in analysis.wilson_interval(0, 0))
+    assert statistics.wilson_interval(0, 7)[0] == 0.0
+    assert all(math.isnan(x) for x in statistics.wilson_interval(0, 0))
 
 
 def test_cli_analyze_json_html_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -269,7 +271,7 @@ def test_incomplete_run_is_reported(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main(["analyze", str(run)]) == 0
     text = capsys.readouterr().out
     assert "INCOMPLETE" in text and "4 of the 10" in text
-    assert not analysis.analyze_log(analysis.load_run(run)).summary["complete"]
+    assert not compare.analyze_log(reading.load_run(run)).summary["complete"]
 
 
 def _truncated(path: Path) -> None:
@@ -334,7 +336,7 @@ def test_input_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
         d = tmp_path / "allbad"
         d.mkdir()
         _foreign(d / "a.parquet")
-        analysis.load_run(d, skip_bad=True)
+        reading.load_run(d, skip_bad=True)
 
 
 # -------------------------------------------------------- real small runs ---
@@ -351,8 +353,8 @@ def test_html_report_mentions_skipped_shards(small_run: Path, tmp_path: Path) ->
     d = tmp_path / "run"
     shutil.copytree(small_run, d)
     (d / shard_name(2, 3)).write_bytes(b"broken")
-    a = analysis.analyze_log(analysis.load_run(d, skip_bad=True))
-    html = analysis.write_html(a, tmp_path / "r.html", fmt).read_text()
+    a = compare.analyze_log(reading.load_run(d, skip_bad=True))
+    html = report.write_html(a, tmp_path / "r.html", fmt).read_text()
     assert "1 bad shard(s) skipped" in html
 
 
@@ -360,7 +362,7 @@ def test_run_without_manifest_is_analysed(small_run: Path, tmp_path: Path) -> No
     d = tmp_path / "run"
     shutil.copytree(small_run, d)
     (d / MANIFEST).unlink()
-    log = analysis.load_run(d)
+    log = reading.load_run(d)
     assert log.trials_expected == 3 and len(log.shards) == 2
 
 
@@ -372,7 +374,7 @@ def test_run_of_an_earlier_version_is_read_and_resumed(small_run: Path, tmp_path
     del old["shards"]
     (d / MANIFEST).rename(d / LEGACY_MANIFEST)
     (d / LEGACY_MANIFEST).write_text(json.dumps(old))
-    assert analysis.load_run(d).trials_expected == 3
+    assert reading.load_run(d).trials_expected == 3
     result = run(fast_scenario(), trials=3, seed=2, out=d, shard_size=2)
     assert (result.shards_run, result.shards_reused) == (0, 2)
     assert not (d / LEGACY_MANIFEST).exists()
@@ -400,14 +402,14 @@ def test_invalid_scenario_in_shard_metadata(small_run: Path, tmp_path: Path) -> 
     meta["scenario_toml"] = "[scan\n"
     pq.write_table(table.replace_schema_metadata({META_KEY: json.dumps(meta)}), p)
     with pytest.raises(InputError, match="the scenario in its metadata is invalid"):
-        analysis.load_run(d)
+        reading.load_run(d)
 
 
 def test_figures_leave_the_pyplot_backend_alone(small_run: Path) -> None:
     import matplotlib
 
     before = matplotlib.get_backend()
-    a = analysis.analyze_log(analysis.load_run(small_run))
-    fig = analysis.report_figure(a)
+    a = compare.analyze_log(reading.load_run(small_run))
+    fig = figures.report_figure(a)
     assert isinstance(fig, Figure) and len(fig.axes) == 3
     assert matplotlib.get_backend() == before

@@ -1,4 +1,4 @@
-"""acqsim.checks: warnings for legal but questionable scenarios, and the memory refusal."""
+"""acqsim.runner.checks: warnings for legal but questionable scenarios, and the memory refusal."""
 
 from __future__ import annotations
 
@@ -9,10 +9,12 @@ from pathlib import Path
 
 import pytest
 
-from acqsim import checks
-from acqsim.engine import PIECE, EngineConfig, simulate_trial
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.link import PIECE
+from acqsim.engine.mission import simulate_trial
 from acqsim.errors import InputError
-from acqsim.eventlog import EventRecorder
+from acqsim.io.events import EventRecorder
+from acqsim.runner import checks
 from acqsim.scenario import load_scenario
 from reliability_helpers import MEDIUM, fast_scenario
 
@@ -227,8 +229,8 @@ def test_jitter_estimate_bounds_the_generator(overrides: tuple[str, ...]) -> Non
     """The jitter estimate is above what tracemalloc measures for building the generator,
     its skip-bound gain and one detector piece of both axes; and it is small (the
     polyphase design at 0.01 Hz would need tens of GB: that path is not taken)."""
+    from acqsim.physics.vibration import VibrationModel
     from acqsim.streams import BlockStream, stream_key
-    from acqsim.vibration import VibrationModel
 
     sc = scen(*overrides)
     samples = PIECE + sc.window_samples

@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 
 import acqsim
-from acqsim.analysis import run_summary
+from acqsim.analysis.compare import run_summary
 from acqsim.cli import main
 from acqsim.cli import predict as cli_predict
 from acqsim.cli import run as cli_run
-from acqsim.cli.format import dump_json, fmt, one_line, print_warnings
-from acqsim.errors import ParameterError
-from acqsim.runner import run, shard_name
+from acqsim.cli.format import dump_json, fmt, print_warnings
+from acqsim.errors import ParameterError, one_line
+from acqsim.runner.run import run
+from acqsim.runner.shards import shard_name
 from reliability_helpers import FAST_ARGS, MEDIUM, fast_scenario
 
 S = str(MEDIUM)

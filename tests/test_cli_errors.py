@@ -19,9 +19,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from acqsim import atomic, checks, eventlog
+from acqsim import atomic
 from acqsim.cli import main
-from acqsim.runner import MANIFEST, run, shard_name
+from acqsim.io import eventlog
+from acqsim.runner import checks
+from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.shards import shard_name
 from reliability_helpers import (
     FAST_ARGS,
     MEDIUM,

@@ -25,15 +25,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acqsim.analysis.control_variates import (
-    CompanionModel,
-    companion_controls,
-    cv_estimate,
-    paired_difference,
-    robust_cv_estimate,
-)
-from acqsim.engine import EngineConfig, simulate_trial
-from acqsim.events import EventRecorder
+from acqsim.analysis.cv.companion import CompanionModel, companion_controls
+from acqsim.analysis.cv.estimator import cv_estimate, paired_difference, robust_cv_estimate
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.mission import simulate_trial
+from acqsim.io.events import EventRecorder
 from acqsim.scenario import Scenario, design_transmit_power, load_scenario, scenario_from_dict
 from acqsim.theory import model_point
 from conftest import MEDIUM
@@ -67,7 +63,7 @@ def test_regenerated_draws_are_the_engines() -> None:
     ev = rec.table().to_pandas()
     starts = ev[ev["event"] == "field_start"]
     assert len(starts) > 60
-    from acqsim.pointing import pointing_draw
+    from acqsim.physics.pointing import pointing_draw
     from acqsim.streams import fov_draw
 
     for row in starts.itertuples():

@@ -15,11 +15,12 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 
-from acqsim.analysis import load_run
+from acqsim.analysis.reading import load_run
 from acqsim.cli import main
 from acqsim.errors import InputError
-from acqsim.eventlog import META_KEY, LogError, read_events, read_metadata
-from acqsim.runner import MANIFEST, run, shard_name
+from acqsim.io.eventlog import META_KEY, LogError, read_events, read_metadata
+from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.shards import shard_name
 from reliability_helpers import fast_scenario
 
 TRIALS, SHARD, SEED = 6, 2, 4

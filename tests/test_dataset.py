@@ -15,10 +15,11 @@ import pandas as pd
 import pyarrow.dataset as ds
 import pytest
 
-from acqsim import analysis
+from acqsim.analysis import reading, sweeps
 from acqsim.atomic import temp_path
 from acqsim.cli import main
-from acqsim.runner import LOCK, MANIFEST, run, shard_name
+from acqsim.runner.run import LOCK, MANIFEST, run
+from acqsim.runner.shards import shard_name
 from reliability_helpers import event_table, fast_scenario
 
 TRIALS, SHARD, SEED = 5, 2, 3
@@ -38,7 +39,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def sweep_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("dataset") / "sweep"
     grid = [("scan.fou_mrad", [0.3, 0.35])]
-    analysis.sweep(fast_scenario(), grid, trials=2, out=out, seed=SEED)
+    sweeps.sweep(fast_scenario(), grid, trials=2, out=out, seed=SEED)
     return out
 
 
@@ -68,7 +69,7 @@ def test_pyarrow_dataset_reads_every_event_of_a_run(run_dir: Path) -> None:
 
 
 def test_pandas_reads_a_sweep_with_the_point_as_a_column(sweep_dir: Path) -> None:
-    desc = json.loads((sweep_dir / analysis.SWEEP_FILE).read_text())
+    desc = json.loads((sweep_dir / reading.SWEEP_FILE).read_text())
     df = pd.read_parquet(sweep_dir)
     points = sorted(int(p) for p in df["point"].unique())
     assert points == [p["index"] for p in desc["points"]] == [0, 1]

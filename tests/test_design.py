@@ -1,4 +1,4 @@
-"""The simulated optimum (acqsim.analysis.design, ``acqsim optimize --simulate``).
+"""The simulated optimum (acqsim.analysis.design.optimize, ``acqsim optimize --simulate``).
 
 * Common random numbers: trial k of every candidate sees the same pointing
   and field-of-view draws (read back from the event logs).
@@ -27,18 +27,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acqsim.analysis.design import (
-    Candidate,
-    adjusted_means,
-    batch_seed,
-    design_space,
-    optimize_figure,
-    optimize_simulated,
-)
+from acqsim.analysis.design.figure import optimize_figure
+from acqsim.analysis.design.optimize import optimize_simulated
+from acqsim.analysis.design.space import Candidate, batch_seed, design_space
+from acqsim.analysis.design.stats import adjusted_means
 from acqsim.cli import main
 from acqsim.errors import ParameterError
-from acqsim.eventlog import read_events
-from acqsim.runner import run
+from acqsim.io.eventlog import read_events
+from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
 from acqsim.theory import model_point
 

@@ -1,4 +1,4 @@
-"""Controlled estimates of the design search (acqsim.analysis.design_cv).
+"""Controlled estimates of the design search (acqsim.analysis.design.cv).
 
 * Each candidate's own companion is defined, and its exact means hold, at
   every corner of the design space (tau down to 0.05, U/d down to about 2)
@@ -28,17 +28,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acqsim.analysis.design import optimize_simulated
-from acqsim.analysis.design_cv import (
+from acqsim.analysis.design.cv import (
     DesignControls,
     controlled_difference,
     controlled_of,
     independent_columns,
     plain_of,
 )
-from acqsim.analysis.design_space import Candidate, analytic_start, batch_seed, design_space
+from acqsim.analysis.design.optimize import optimize_simulated
+from acqsim.analysis.design.space import Candidate, analytic_start, batch_seed, design_space
 from acqsim.analysis.statistics import mean_interval
-from acqsim.runner import run
+from acqsim.runner.run import run
 from acqsim.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,9 +11,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from acqsim import geometry
-from acqsim.engine import EngineConfig, simulate_trial
-from acqsim.events import EventRecorder
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.mission import simulate_trial
+from acqsim.io.events import EventRecorder
+from acqsim.scan import spiral
 from acqsim.scenario import Scenario, link_budget, load_scenario
 from conftest import MEDIUM, WEAK
 
@@ -125,10 +126,10 @@ def _first_crossing_bruteforce(sc: Scenario, rho: float, theta: float) -> float:
     n_win = sc.window_samples
     # coarse search for the first time the beam is within 1.1 tau d
     t_coarse = np.arange(0.0, cfg.field_duration_s, 0.05)
-    dist = geometry.distance(t_coarse, rho, theta, sc.pitch, sc.speed)
+    dist = spiral.distance(t_coarse, rho, theta, sc.pitch, sc.speed)
     t0 = t_coarse[np.argmax(dist < 1.1 * sc.coverage * sc.pitch)] - 2.0
     n = np.arange(int(t0 * fs), int((t0 + 30.0) * fs))
-    x, y = geometry.position(n / fs, sc.pitch, sc.speed)
+    x, y = spiral.position(n / fs, sc.pitch, sc.speed)
     phi = np.hypot(x - rho * math.cos(theta), y - rho * math.sin(theta))
     snr = budget.snr(cfg.transmit_power_W, budget.gain(phi, sc.divergence), sc.turbulence_scale)
     avg = np.convolve(snr, np.ones(n_win) / n_win, mode="full")[: snr.size]
@@ -279,7 +280,7 @@ def test_fast_kernel_equals_reference_on_random_stretches(path: Path, over: dict
     rng = np.random.default_rng(5)
     crossings = 0
     worst = 0.0
-    from acqsim.engine import LinkField
+    from acqsim.engine.link import LinkField
 
     for trial in range(6):
         lf = LinkField(cfg, trial, 0, 1)
@@ -344,7 +345,7 @@ def test_kernel_env_switch(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_misspelt_column_raises() -> None:
-    from acqsim.engine import Recorder
+    from acqsim.engine.mission import Recorder
 
     cfg = EngineConfig.from_scenario(scenario(WEAK))
     rec = Recorder(cfg, 0, EventRecorder())
@@ -356,7 +357,7 @@ def test_misspelt_column_raises() -> None:
 
 
 def test_recorder_owns_the_energy_account() -> None:
-    from acqsim.engine import Recorder
+    from acqsim.engine.mission import Recorder
 
     cfg = EngineConfig.from_scenario(scenario(MEDIUM, mission__mode="dual-scan"))
     rec = Recorder(cfg, 0, None)
@@ -372,8 +373,7 @@ def test_recorder_owns_the_energy_account() -> None:
 def test_mission_process_value_is_the_trial_result() -> None:
     import simpy
 
-    from acqsim.engine import Recorder, TrialResult
-    from acqsim.engine.mission import _mission
+    from acqsim.engine.mission import Recorder, TrialResult, _mission
 
     cfg = EngineConfig.from_scenario(scenario(WEAK), seed=4)
     env = simpy.Environment()

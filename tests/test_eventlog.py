@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from acqsim.eventlog import COLUMNS, EventRecorder, read_events
+from acqsim.io.eventlog import read_events
+from acqsim.io.events import COLUMNS, EventRecorder
 
 
 def test_recorder_extend_and_clear() -> None:

@@ -13,15 +13,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from acqsim.scenario import (
-    SCHEMA,
-    Scenario,
-    ScenarioError,
-    apply_overrides,
-    load_scenario,
-    parse_override,
-    scenario_from_dict,
-)
+from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
+from acqsim.scenario.schema import SCHEMA, ScenarioError, apply_overrides, parse_override
 from conftest import MEDIUM
 
 MEDIUM_RAW: dict[str, Any] = tomllib.loads(MEDIUM.read_text(encoding="utf-8"))

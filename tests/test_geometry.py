@@ -1,4 +1,4 @@
-"""Tests of acqsim.geometry: spiral arc length, beam kinematics and pass finding.
+"""Tests of the scan geometry (acqsim.scan): spiral arc length, beam kinematics and pass finding.
 
 The pass finder works on the unwrapped angle with a polar distance formula; the
 brute-force reference here samples the beam in time, measures Cartesian
@@ -18,16 +18,14 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from acqsim import geometry
-from acqsim.geometry import (
-    Pass,
+from acqsim.scan import spiral
+from acqsim.scan.passes import Pass, find_passes, intervals_within
+from acqsim.scan.spiral import (
     arc_length,
     distance,
     field_duration,
     field_duration_approx,
     field_duration_relative_error,
-    find_passes,
-    intervals_within,
     position,
     theta_of_arc,
 )
@@ -466,8 +464,8 @@ def test_sample_positions_match_exact(n0: int) -> None:
     """Hermite interpolation between exact nodes equals position() to 1e-14 rad (Table 1)."""
     fs, d, v = 1e4, 30e-6, 10e-6
     n1 = n0 + 20_000
-    x, y = geometry.sample_positions(n0, n1, fs, d, v)
-    ex, ey = geometry.position(np.arange(n0, n1) / fs, d, v)
+    x, y = spiral.sample_positions(n0, n1, fs, d, v)
+    ex, ey = spiral.position(np.arange(n0, n1) / fs, d, v)
     assert np.max(np.abs(x - ex)) < 1e-14
     assert np.max(np.abs(y - ey)) < 1e-14
 
@@ -475,9 +473,9 @@ def test_sample_positions_match_exact(n0: int) -> None:
 def test_sample_positions_bitwise_slices() -> None:
     """A sample's value does not depend on the range it is requested in."""
     fs, d, v = 1e4, 30e-6, 10e-6
-    fx, fy = geometry.sample_positions(0, 300_000, fs, d, v)
+    fx, fy = spiral.sample_positions(0, 300_000, fs, d, v)
     rng = np.random.default_rng(7)
     for _ in range(40):
         a, b = sorted(rng.integers(0, 300_000, size=2))
-        x, y = geometry.sample_positions(int(a), int(b), fs, d, v)
+        x, y = spiral.sample_positions(int(a), int(b), fs, d, v)
         assert np.array_equal(x, fx[a:b]) and np.array_equal(y, fy[a:b])

@@ -26,10 +26,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from acqsim import analysis
+from acqsim.analysis import sweeps
 from acqsim.atomic import temp_path
-from acqsim.eventlog import read_events, read_metadata
-from acqsim.runner import MANIFEST, run, shard_name, shard_ranges
+from acqsim.io.eventlog import read_events, read_metadata
+from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.shards import shard_name, shard_ranges
 from acqsim.scenario import load_scenario
 from reliability_helpers import (
     ACQSIM,
@@ -287,8 +288,8 @@ def _sweep_args(out: Path) -> list[str]:
 
 def _sweep(out: Path) -> dict[str, object]:
     base = load_scenario(MEDIUM, overrides=[FAST_SET[0]])
-    grid = [("scan.fou_mrad", analysis.expand_values(SWEEP_VALUES))]
-    return analysis.sweep(base, grid, trials=SWEEP_TRIALS, out=out, seed=SEED, workers=1)
+    grid = [("scan.fou_mrad", sweeps.expand_values(SWEEP_VALUES))]
+    return sweeps.sweep(base, grid, trials=SWEEP_TRIALS, out=out, seed=SEED, workers=1)
 
 
 @pytest.mark.slow

@@ -9,9 +9,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from acqsim.eventlog import read_events
+from acqsim.io.eventlog import read_events
 from acqsim.launcher import wants_pool
-from acqsim.runner import run
+from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
 from conftest import ROOT
 

@@ -22,8 +22,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from acqsim.cli import main
-from acqsim.eventlog import read_events
-from acqsim.runner import RunResult, run
+from acqsim.io.eventlog import read_events
+from acqsim.runner.run import RunResult, run
 from acqsim.scenario import Scenario, load_scenario
 from conftest import ROOT
 

@@ -1,4 +1,4 @@
-"""Initial pointing error beyond the Rayleigh law: per-axis std and bias (acqsim.pointing).
+"""Initial pointing error beyond the Rayleigh law: per-axis std and bias (acqsim.physics.pointing).
 
 P_U, E[rho^2; rho <= U] and int F^2 against independent integrations (mpmath in
 polar coordinates, the noncentral chi-square law of |offset|^2 for a biased
@@ -16,9 +16,11 @@ import pytest
 from scipy import integrate, stats
 
 from acqsim import theory
-from acqsim.engine import EngineConfig, simulate_trial
-from acqsim.pointing import FouMoments, OffsetLaw, draw_offset, fou_moments, offset_cdf
-from acqsim.scenario import ScenarioError, load_scenario
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.mission import simulate_trial
+from acqsim.physics.pointing import FouMoments, OffsetLaw, draw_offset, fou_moments, offset_cdf
+from acqsim.scenario import load_scenario
+from acqsim.scenario.schema import ScenarioError
 from reliability_helpers import MEDIUM, fast_scenario
 
 MRAD = 1e-3

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pytest
 
-from acqsim.runner import run
+from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
 from reliability_helpers import MEDIUM
 

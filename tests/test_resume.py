@@ -18,10 +18,12 @@ import pyarrow.parquet as pq
 import pytest
 
 import acqsim as pkg
-from acqsim.analysis import load_run
+from acqsim.analysis.reading import load_run
 from acqsim.errors import InputError
-from acqsim.eventlog import SCHEMA_VERSION, read_metadata
-from acqsim.runner import MANIFEST, run, shard_name, shard_ranges
+from acqsim.io.eventlog import read_metadata
+from acqsim.io.events import SCHEMA_VERSION
+from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.shards import shard_name, shard_ranges
 from acqsim.scenario import scenario_from_dict
 from reliability_helpers import (
     FAST_ARGS,
@@ -308,7 +310,7 @@ def test_a_second_run_into_a_locked_directory_is_refused(tmp_path: Path) -> None
     import fcntl
 
     from acqsim.errors import InputError
-    from acqsim.runner import LOCK
+    from acqsim.runner.run import LOCK
 
     out = tmp_path / "busy"
     out.mkdir()

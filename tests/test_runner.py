@@ -9,20 +9,19 @@ from pathlib import Path
 import pytest
 
 from acqsim.atomic import temp_path
-from acqsim.engine import EngineConfig
+from acqsim.engine.config import EngineConfig
 from acqsim.errors import InputError
-from acqsim.eventlog import read_events
-from acqsim.runner import (
-    MANIFEST,
+from acqsim.io.eventlog import read_events
+from acqsim.runner import shards as runner_shards
+from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.shards import (
     TRIAL_COLUMNS,
-    run,
     run_shard,
     shard_name,
     shard_ranges,
     trial_table,
     tune_allocator,
 )
-from acqsim.runner import shards as runner_shards
 from reliability_helpers import fast_scenario
 
 

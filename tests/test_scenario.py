@@ -17,16 +17,9 @@ from typing import Any
 import pytest
 
 from acqsim.cli import main
-from acqsim.scenario import (
-    SCHEMA,
-    Scenario,
-    ScenarioError,
-    apply_overrides,
-    load_scenario,
-    parse_override,
-    scenario_from_dict,
-)
-from acqsim.turbulence import gamma_gamma_from_rytov
+from acqsim.physics.turbulence import gamma_gamma_from_rytov
+from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
+from acqsim.scenario.schema import SCHEMA, ScenarioError, apply_overrides, parse_override
 from conftest import MEDIUM, WEAK
 
 MEDIUM_TEXT = MEDIUM.read_text(encoding="utf-8")

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from acqsim.engine import EngineConfig, TrialResult, simulate_trial
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.mission import TrialResult, simulate_trial
 from acqsim.scenario import Scenario, load_scenario
 from acqsim.theory import model_point
 from conftest import MEDIUM, WEAK

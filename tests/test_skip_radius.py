@@ -1,16 +1,16 @@
 """The skip radius's stated bound against measured exceedances of the engine's own noise.
 
-:func:`acqsim.channel.skip_radius` skips every stretch whose nominal beam-receiver
+:func:`acqsim.skip.radius.skip_radius` skips every stretch whose nominal beam-receiver
 distance exceeds a radius, with a bound on the probability that a skipped
 window would have reached Q-bar. These tests measure that probability: windows
-of the simulator's jitter (:class:`acqsim.vibration.VibrationModel`, counter
-streams) and Gamma-Gamma scintillation (:class:`acqsim.turbulence.TurbulenceModel`)
+of the simulator's jitter (:class:`acqsim.physics.vibration.VibrationModel`, counter
+streams) and Gamma-Gamma scintillation (:class:`acqsim.physics.turbulence.TurbulenceModel`)
 at a fixed nominal offset D, the fraction whose mean SNR reaches theta Q-bar,
-against :func:`acqsim.channel.class_moment_bound` at the same D. The scenario is
+against :func:`acqsim.skip.moments.class_moment_bound` at the same D. The scenario is
 scaled down (B = 1 kHz, 10-sample coherence interval, 2000-sample windows,
 25 independence classes) so that exceedances of 1e-1 .. 1e-3 are observable in
 a few seconds; the bound's structure is the same as for Table 1. The interval
-bound (:func:`acqsim.channel.interval_bound`, the one Table 1 uses) is measured
+bound (:func:`acqsim.skip.intervals.interval_bound`, the one Table 1 uses) is measured
 as an exceedance profile against distance on 200-sample windows, and piece by
 piece (largest interval weight, Gamma-Gamma sums, the majorisation step).
 """
@@ -24,20 +24,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acqsim.channel import class_moment_bound, interval_bound, jitter_splits, skip_radius
-from acqsim.engine import EngineConfig
+from acqsim.engine.config import EngineConfig
+from acqsim.physics.turbulence import TurbulenceModel, gamma_gamma_from_rytov
+from acqsim.physics.vibration import VibrationModel
 from acqsim.scenario import load_scenario
-from acqsim.skip_bounds import TurbulenceLaw
-from acqsim.skip_intervals import (
+from acqsim.skip.bounds import TurbulenceLaw
+from acqsim.skip.intervals import (
     LEVELS,
     PAIR_EDGES,
     IntervalBound,
+    interval_bound,
     interval_pair_correlations,
     sum_log_moments,
 )
+from acqsim.skip.moments import class_moment_bound, jitter_splits
+from acqsim.skip.radius import skip_radius
 from acqsim.streams import BlockStream, stream_key
-from acqsim.turbulence import TurbulenceModel, gamma_gamma_from_rytov
-from acqsim.vibration import VibrationModel
 
 FS = 10_000.0
 OMEGA = 25e-6
@@ -347,7 +349,7 @@ def test_concentrated_weights_bound_the_moments() -> None:
     """
     from scipy import special
 
-    from acqsim.skip_intervals import _log_mul
+    from acqsim.skip.moments import log_mul
 
     order = 24
     j = np.arange(order + 1, dtype=np.float64)
@@ -369,7 +371,7 @@ def test_concentrated_weights_bound_the_moments() -> None:
         series = np.full(order + 1, -np.inf)
         series[0] = 0.0
         for cj in c:  # the EGF of c_j z_j, multiplied over j
-            series = _log_mul(series, log_mu + j * math.log(cj))
+            series = log_mul(series, log_mu + j * math.log(cj))
         exact = series + special.gammaln(j + 1.0)
         worst = log_s[n_full - 1] + j * math.log(a)
         assert np.all(exact[1:] <= worst[1:] + 1e-9), c
@@ -409,7 +411,7 @@ def test_no_jitter_with_scintillation_configures() -> None:
     (RuntimeWarnings are errors in this suite)."""
     from acqsim.engine.config import EngineConfig
     from acqsim.scenario import load_scenario
-    from acqsim.skip_intervals import interval_pair_correlations
+    from acqsim.skip.intervals import interval_pair_correlations
     from conftest import MEDIUM
 
     assert interval_pair_correlations(np.zeros(32 * 25), 32, 25, 100) == ()

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from acqsim import analysis
+from acqsim.analysis import compare, reading, sweeps
 from acqsim.cli import main
 from acqsim.errors import InputError
 from acqsim.scenario import load_scenario
@@ -24,14 +24,14 @@ TINY = ["--set", "scan.fou_mrad=0.3", "--set", "pointing.initial_error_std_mrad=
 
 
 def test_expand_values() -> None:
-    assert analysis.expand_values("20:40:10") == [20, 30, 40]
-    assert analysis.expand_values("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3])
-    assert analysis.expand_values("1, 2.5,3") == [1, 2.5, 3]
-    assert analysis.expand_values("scan-stare,dual-scan") == ["scan-stare", "dual-scan"]
-    assert analysis.expand_values("sliding,'block'") == ["sliding", "block"]
+    assert sweeps.expand_values("20:40:10") == [20, 30, 40]
+    assert sweeps.expand_values("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3])
+    assert sweeps.expand_values("1, 2.5,3") == [1, 2.5, 3]
+    assert sweeps.expand_values("scan-stare,dual-scan") == ["scan-stare", "dual-scan"]
+    assert sweeps.expand_values("sliding,'block'") == ["sliding", "block"]
     for bad in ("", "1:2", "a:b:c", "1:2:0", "5:1:1", "1,,2"):
         with pytest.raises(InputError, match=r"^text"):
-            analysis.expand_values(bad)
+            sweeps.expand_values(bad)
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def test_sweep_writes_one_run_a_point_and_sweep_json(swept: Path) -> None:
 
 
 def test_analyze_sweep_table_equals_theory(swept: Path) -> None:
-    sa = analysis.analyze_sweep(swept)
+    sa = compare.analyze_sweep(swept)
     t = sa.table
     assert len(t) == 4 and list(t["point"]) == [0, 1, 2, 3]
     base = load_scenario(SCENARIO, overrides=TINY[1::2])
@@ -133,24 +133,24 @@ def test_sweep_input_errors_exit_2(
 
 def test_expand_values_limit() -> None:
     with pytest.raises(InputError, match="at most 10000"):
-        analysis.expand_values("0:20000:1")
+        sweeps.expand_values("0:20000:1")
 
 
 def test_sweep_description_errors(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not a readable sweep description"):
-        analysis.load_sweep(tmp_path)
-    (tmp_path / analysis.SWEEP_FILE).write_text('{"kind": "other"}')
+        reading.load_sweep(tmp_path)
+    (tmp_path / reading.SWEEP_FILE).write_text('{"kind": "other"}')
     with pytest.raises(InputError, match="not an acqsim sweep description"):
-        analysis.load_sweep(tmp_path)
+        reading.load_sweep(tmp_path)
 
 
 def test_sweep_with_a_point_not_run_yet(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     base = fast_scenario()
     grid = [("scan.fou_mrad", [0.3, 0.35])]
     out = tmp_path / "sw"
-    desc = analysis.sweep(base, grid, trials=2, out=out, seed=1)
+    desc = sweeps.sweep(base, grid, trials=2, out=out, seed=1)
     shutil.rmtree(out / desc["points"][1]["dir"])
-    sa = analysis.analyze_sweep(out)
+    sa = compare.analyze_sweep(out)
     assert sa.points[1] is None and int(sa.table["trials"].iloc[1]) == 0
     assert main(["analyze", str(out), "--json"]) == 0
     points = json.loads(capsys.readouterr().out)["points"]
@@ -159,6 +159,6 @@ def test_sweep_with_a_point_not_run_yet(capsys: pytest.CaptureFixture[str], tmp_
     text = capsys.readouterr().out
     assert "not run" in text and "wrote" in text
     with pytest.raises(InputError, match="holds another sweep"):
-        analysis.sweep(base, grid, trials=3, out=out, seed=1)
+        sweeps.sweep(base, grid, trials=3, out=out, seed=1)
     with pytest.raises(InputError, match=r"^trials must be >= 1"):
-        analysis.sweep(base, grid, trials=0, out=out, seed=1)
+        sweeps.sweep(base, grid, trials=0, out=out, seed=1)

@@ -11,7 +11,7 @@ import pytest
 from acqsim.analysis.timeline import load_trial, time_unit, timeline_figure
 from acqsim.cli import main
 from acqsim.errors import InputError
-from acqsim.runner import run
+from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
 from conftest import ROOT
 from reliability_helpers import fast_scenario

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
-from acqsim.streams import BlockStream, stream_key
-from acqsim.turbulence import (
+from acqsim.physics.turbulence import (
     TurbulenceModel,
     gamma_gamma_cdf,
     gamma_gamma_from_rytov,
     gamma_gamma_pdf,
     scintillation_index,
 )
+from acqsim.streams import BlockStream, stream_key
 
 N_INTERVALS = 200_000
 WEAK, MODERATE = 0.2, 1.0  # Rytov variances

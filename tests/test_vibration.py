@@ -10,8 +10,9 @@ import pytest
 from numpy.typing import NDArray
 from scipy import signal
 
+from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration.psd import from_psd_file, psd_std
 from acqsim.streams import BlockStream, stream_key
-from acqsim.vibration import VibrationModel, from_psd_file, psd_std
 
 SIGMA = 10e-6  # rad, Table 1
 BAND = 100.0  # Hz, Table 1
@@ -419,7 +420,8 @@ def test_multirate_std(lowfreq_series: tuple[NDArray[np.float64], ...]) -> None:
 
 def test_preset_files() -> None:
     # Every shipped preset reads (comment lines skipped), and the scenario key finds it.
-    from acqsim.scenario import ScenarioError, load_scenario, psd_presets
+    from acqsim.scenario import load_scenario
+    from acqsim.scenario.schema import ScenarioError, psd_presets
 
     medium = Path(__file__).parents[1] / "scenarios" / "geo_ground_medium.toml"
     names = psd_presets()
@@ -453,7 +455,7 @@ def test_peak_response_bound_is_above_the_true_peak() -> None:
     (within 1e-9 of the true one for 32 taps) and at most the stated factor
     1/(1 - pi 31/1024) = 1.105 above it.
     """
-    from acqsim.vibration_multirate import peak_response_squared
+    from acqsim.physics.vibration.multirate import peak_response_squared
 
     rng = np.random.default_rng(3)
     factor = 1.0 / (1.0 - np.pi * 31 / 1024)

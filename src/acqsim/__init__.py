@@ -18,14 +18,15 @@ from typing import TYPE_CHECKING, Any
 from acqsim.version import __version__
 
 if TYPE_CHECKING:
-    from acqsim.runner import run
-    from acqsim.scenario import Scenario, ScenarioError, load_scenario
+    from acqsim.runner.run import run
+    from acqsim.scenario import Scenario, load_scenario
+    from acqsim.scenario.schema import ScenarioError
     from acqsim.theory import predict
 
 __all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", "predict", "run"]
 
 _HOME = {
-    "run": "acqsim.runner",
+    "run": "acqsim.runner.run",
     "Scenario": "acqsim.scenario",
     "ScenarioError": "acqsim.scenario",
     "load_scenario": "acqsim.scenario",

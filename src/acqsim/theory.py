@@ -8,7 +8,7 @@ The model assumes the pointing error is drawn afresh for every field and
 kappa >> d (so that the coverage-factor PDF of eq. 10 is 2). For tau > 1/2
 adjacent arms overlap and the sharp model's P_SNR is 1 (min(2 tau, 1)); the
 transmit power still follows eq. (7) at tau. A pointing error that is not the
-Rayleigh law of eq. (8) (per-axis std and bias, :mod:`acqsim.pointing`) goes
+Rayleigh law of eq. (8) (per-axis std and bias, :mod:`acqsim.physics.pointing`) goes
 through :func:`stare_energy_general` and :func:`dual_energy_general` with P_U
 and the in-field moments integrated numerically; the Rayleigh case keeps the
 closed forms (same code path, today's numbers). Expressions are
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize
 
-from acqsim.pointing import FouMoments, fou_moments
+from acqsim.physics.pointing import FouMoments, fou_moments
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
 
 __all__ = [

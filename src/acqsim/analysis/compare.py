@@ -29,7 +29,8 @@ from scipy import stats
 from acqsim.analysis.reading import RunLog, load_run, load_sweep, sweep_file
 from acqsim.analysis.statistics import mean_interval, wilson_interval
 from acqsim.errors import ParameterError
-from acqsim.runner import RunResult, trial_table
+from acqsim.runner.run import RunResult
+from acqsim.runner.shards import trial_table
 from acqsim.scenario import Scenario
 from acqsim.theory import ModelPoint, model_point
 
@@ -217,8 +218,8 @@ def analyze_log(log: RunLog) -> RunAnalysis:
 def _add_control_variates(
     summary: dict[str, Any], log: RunLog, trials: pd.DataFrame, power: float
 ) -> None:
-    """The ``cv_*`` fields beside the plain estimates (:mod:`acqsim.control_variates`)."""
-    from acqsim.analysis.control_variates import logged_draw_mismatches, run_cv_fields, run_model
+    """The ``cv_*`` fields beside the plain estimates (:mod:`acqsim.analysis.cv`)."""
+    from acqsim.analysis.cv.runs import logged_draw_mismatches, run_cv_fields, run_model
 
     model = run_model(log.scenario, log.seed, power, log.mode)
     bad = logged_draw_mismatches(model, log.events) if model.available else 0
@@ -297,7 +298,7 @@ def analyze_sweep(path: str | Path, *, skip_bad: bool = False, base: int = 0) ->
     Every point is also compared with point ``base`` trial by trial (the
     points share the master seed, so trial k has the same pointing draws at
     every point): ``*_diff_base_*`` columns give the paired difference
-    point - base, plain and controlled (:func:`acqsim.control_variates.paired_runs`).
+    point - base, plain and controlled (:func:`acqsim.analysis.cv.runs.paired_runs`).
     """
 
     root = Path(path)
@@ -330,7 +331,7 @@ def analyze_sweep(path: str | Path, *, skip_bad: bool = False, base: int = 0) ->
 
 def _paired_columns(a: RunAnalysis | None, b: RunAnalysis | None) -> dict[str, Any]:
     """Paired difference a - b (energy, time): plain and controlled, with 95 % intervals."""
-    from acqsim.analysis.control_variates import paired_runs, run_model
+    from acqsim.analysis.cv.runs import paired_runs, run_model
 
     cols = {
         f"{q}_diff_base_{kind}{u}": math.nan
@@ -371,7 +372,7 @@ def run_summary(result: RunResult) -> dict[str, Any]:
     Parameters
     ----------
     result : RunResult
-        What :func:`acqsim.runner.run` returned.
+        What :func:`acqsim.runner.run.run` returned.
 
     Returns
     -------
@@ -396,7 +397,7 @@ def run_summary(result: RunResult) -> dict[str, Any]:
             "energy_J": ptc.stare_energy_J if stare else ptc.dual_energy_J,
             "time_s": ptc.stare_time_s if stare else ptc.dual_time_s,
         }
-    from acqsim.analysis.control_variates import run_cv_fields, run_model
+    from acqsim.analysis.cv.runs import run_cv_fields, run_model
 
     e_mean, e_sem, _, _ = mean_interval(tr["energy_J"])
     t_mean, t_sem, _, _ = mean_interval(tr["time_s"])

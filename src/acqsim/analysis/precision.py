@@ -4,7 +4,7 @@
 run (the cap) in a fixed schedule of prefixes [0, n_k): a pilot n_0, then
 n_{k+1} = n_k x growth (rounded up to whole shards), the cap last. After each
 prefix it computes the control-variate estimate of the mean energy
-(:mod:`acqsim.control_variates`) and stops at the first n_k whose 95 %
+(:mod:`acqsim.analysis.cv`) and stops at the first n_k whose 95 %
 half-width is at most ``target`` x the controlled mean.
 
 Why the rule is sound:
@@ -36,15 +36,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from acqsim.analysis.control_variates import (
-    companion_controls,
-    cv_estimate,
-    robust_cv_estimate,
-    run_model,
-)
+from acqsim.analysis.cv.companion import companion_controls
+from acqsim.analysis.cv.estimator import cv_estimate, robust_cv_estimate
+from acqsim.analysis.cv.runs import run_model
 from acqsim.atomic import write_text
 from acqsim.errors import InputError, ParameterError
-from acqsim.runner import DEFAULT_SHARD, RunResult, run
+from acqsim.runner.run import DEFAULT_SHARD, RunResult, run
 from acqsim.scenario import Scenario
 
 __all__ = [

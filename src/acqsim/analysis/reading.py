@@ -19,9 +19,10 @@ import pandas as pd
 import pyarrow as pa
 
 from acqsim.errors import InputError
-from acqsim.eventlog import LogError, ShardInfo, file_digest, read_events, read_metadata
-from acqsim.runner import MANIFEST, manifest_path
-from acqsim.scenario import Scenario, ScenarioError, scenario_from_dict
+from acqsim.io.eventlog import LogError, ShardInfo, file_digest, read_events, read_metadata
+from acqsim.runner.run import MANIFEST, manifest_path
+from acqsim.scenario import Scenario, scenario_from_dict
+from acqsim.scenario.schema import ScenarioError
 
 __all__ = [
     "LEGACY_SWEEP_FILE",

@@ -1,9 +1,9 @@
 """Sweeps: one run a point of a grid of scenario overrides, described in ``_sweep.json``.
 
-:func:`sweep` runs :func:`acqsim.runner.run` at every point of the Cartesian
+:func:`sweep` runs :func:`acqsim.runner.run.run` at every point of the Cartesian
 product of the grid into ``out/point=K/`` (hive style, so the sweep directory
 reads as one Parquet dataset with the column ``point``);
-:func:`acqsim.analysis.analyze_sweep` gives one row a point.
+:func:`acqsim.analysis.compare.analyze_sweep` gives one row a point.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 from acqsim.analysis.reading import LEGACY_SWEEP_FILE, SWEEP_FILE, sweep_file
 from acqsim.atomic import write_text
 from acqsim.errors import ParameterError
-from acqsim.runner import RunResult, run
+from acqsim.runner.run import RunResult, run
 from acqsim.scenario import Scenario
 
 __all__ = [
@@ -162,7 +162,7 @@ def sweep(
     quiet: bool = True,
     on_point: Callable[[SweepPoint, RunResult], None] | None = None,
 ) -> dict[str, Any]:
-    """Run :func:`acqsim.runner.run` at every grid point into ``out/point=K/``.
+    """Run :func:`acqsim.runner.run.run` at every grid point into ``out/point=K/``.
 
     Parameters
     ----------

@@ -28,7 +28,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from acqsim.errors import InputError, ParameterError
-from acqsim.eventlog import LogError, read_metadata
+from acqsim.io.eventlog import LogError, read_metadata
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -360,7 +360,7 @@ def timeline_figure(events: pd.DataFrame, parameters: dict[str, Any]) -> Figure:
     Parameters
     ----------
     events : pandas.DataFrame
-        The trial's rows (:data:`acqsim.events.COLUMNS`), e.g. from :func:`load_trial`.
+        The trial's rows (:data:`acqsim.io.events.COLUMNS`), e.g. from :func:`load_trial`.
     parameters : dict
         The shard's model parameters (``snr_threshold``, ``coverage_factor``,
         ``pitch_rad``, ``fou_rad``).

@@ -17,10 +17,9 @@ import sys
 from collections.abc import Callable, Sequence
 
 from acqsim.cli import analyze, predict, run
-from acqsim.cli.format import one_line
 from acqsim.cli.options import Parser, UsageError
-from acqsim.errors import InputError
-from acqsim.scenario import ScenarioError
+from acqsim.errors import InputError, one_line
+from acqsim.scenario.schema import ScenarioError
 from acqsim.version import __version__
 
 __all__ = ["build_parser", "main"]

@@ -8,12 +8,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from acqsim import analysis
-from acqsim.checks import check_engine_inputs
+from acqsim.analysis import compare, figures, reading, report, sweeps, timeline
 from acqsim.cli.format import dump_json, fmt, table
 from acqsim.cli.options import add_scenario_args, as_flags, positive_int, scenario_of, seed
 from acqsim.errors import InputError
-from acqsim.runner import RunResult
+from acqsim.runner import run
+from acqsim.runner.checks import check_engine_inputs
+from acqsim.runner.run import RunResult
 
 __all__ = ["cmd_analyze", "cmd_sweep", "cmd_timeline", "register"]
 
@@ -91,16 +92,16 @@ def _plot_dir(path: str) -> Path:
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``acqsim analyze``: a run or sweep directory against the closed forms."""
     with as_flags(base="--base"):
-        result = analysis.analyze_path(args.run_dir, skip_bad=args.skip_bad, base=args.base)
-    if isinstance(result, analysis.SweepAnalysis):
+        result = compare.analyze_path(args.run_dir, skip_bad=args.skip_bad, base=args.base)
+    if isinstance(result, compare.SweepAnalysis):
         return print_sweep(result, args)
     written: list[Path] = []
     if args.plots:
         d = _plot_dir(args.plots)
-        written.append(analysis.save_figure(analysis.report_figure(result), d / "analysis.png"))
+        written.append(figures.save_figure(figures.report_figure(result), d / "analysis.png"))
     if args.html:
         with as_flags(path="--html"):
-            written.append(analysis.write_html(result, args.html, fmt))
+            written.append(report.write_html(result, args.html, fmt))
     s = result.summary
     if args.json:
         print(dump_json(result.to_dict()))
@@ -109,7 +110,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             f"acqsim analyze: {result.scenario_name} ({result.mode}), {s['trials']} trials "
             f"from {s['shards']} shard(s) in {result.path}"
         )
-        print(table(title, analysis.summary_rows(result, fmt)))
+        print(table(title, report.summary_rows(result, fmt)))
         print("intervals: 95 %, mean +- 1.96 s/sqrt(n) (central limit theorem); P_SNR: Wilson")
         if not s["complete"]:
             print(
@@ -122,7 +123,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_sweep(sa: analysis.SweepAnalysis, args: argparse.Namespace) -> int:
+def print_sweep(sa: compare.SweepAnalysis, args: argparse.Namespace) -> int:
     """Print (and write the figure, CSV and HTML of) a sweep analysis.
 
     Parameters
@@ -137,17 +138,17 @@ def print_sweep(sa: analysis.SweepAnalysis, args: argparse.Namespace) -> int:
     int
         The exit status, 0.
     """
-    d = _plot_dir(str(args.plots or sa.path / analysis.SWEEP_REPORT_DIR))
-    written = [analysis.save_figure(analysis.sweep_figure(sa), d / "sweep-analysis.png")]
+    d = _plot_dir(str(args.plots or sa.path / reading.SWEEP_REPORT_DIR))
+    written = [figures.save_figure(figures.sweep_figure(sa), d / "sweep-analysis.png")]
     csv = d / "analysis.csv"
     try:
-        analysis.write_csv(sa.table, csv)
+        report.write_csv(sa.table, csv)
     except OSError as exc:
         raise InputError(f"{csv}: cannot write ({exc.strerror or exc})") from None
     written.append(csv)
     if args.html:
         with as_flags(path="--html"):
-            written.append(analysis.write_html(sa, args.html, fmt))
+            written.append(report.write_html(sa, args.html, fmt))
     t = sa.table
     if args.json:
         records = t.to_dict(orient="records")
@@ -238,17 +239,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
     base = scenario_of(args)
     with as_flags(text="--values", **SWEEP_FLAGS):
-        grid = [(k.strip(), analysis.expand_values(v)) for k, v in zip(params, values, strict=True)]
-        points = analysis.sweep_points(base, grid)  # validate every point before running
+        grid = [(k.strip(), sweeps.expand_values(v)) for k, v in zip(params, values, strict=True)]
+        points = sweeps.sweep_points(base, grid)  # validate every point before running
     for p in points:
         check_engine_inputs(p.scenario)  # a bad PSD file or jitter band: one line, exit 2
     out_dir = Path(args.out)
-    held = analysis.run_manifest_path(out_dir)
+    held = run.manifest_path(out_dir)
     if held is not None:
         raise InputError(f"--out {out_dir}: holds a run ({held.name}), not a sweep")
     quiet = args.quiet or args.json
 
-    def progress(p: analysis.SweepPoint, result: RunResult) -> None:
+    def progress(p: sweeps.SweepPoint, result: RunResult) -> None:
         if not quiet:
             print(
                 f"[{p.index + 1}/{len(points)}] {p.dir}: {len(result.trials)} trials "
@@ -260,7 +261,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         with as_flags(**SWEEP_FLAGS):
-            analysis.sweep(
+            sweeps.sweep(
                 base,
                 grid,
                 trials=args.trials,
@@ -273,7 +274,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except PermissionError as exc:
         raise InputError(f"--out {args.out}: cannot write ({exc.strerror})") from None
     ns = argparse.Namespace(json=args.json, plots=None, html=None, skip_bad=False)
-    return print_sweep(analysis.analyze_sweep(args.out), ns)
+    return print_sweep(compare.analyze_sweep(args.out), ns)
 
 
 # --------------------------------------------------------------- timeline ---
@@ -282,8 +283,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_timeline(args: argparse.Namespace) -> int:
     """``acqsim timeline``: the figure of one trial's events."""
     with as_flags(trial="--trial"):
-        events, params = analysis.load_trial(args.run_dir, args.trial)
+        events, params = timeline.load_trial(args.run_dir, args.trial)
     out = Path(args.out) if args.out else Path(f"timeline-trial-{args.trial}.png")
-    analysis.save_figure(analysis.timeline_figure(events, params), out)
+    figures.save_figure(timeline.timeline_figure(events, params), out)
     print(f"wrote {out}")
     return 0

@@ -13,7 +13,12 @@ from rich.table import Table
 
 from acqsim.errors import one_line
 
-__all__ = ["dump_json", "fmt", "one_line", "print_warnings", "table"]
+__all__ = [
+    "dump_json",
+    "fmt",
+    "print_warnings",
+    "table",
+]
 
 
 def _json_default(obj: Any) -> Any:
@@ -113,7 +118,7 @@ def table(title: str, rows: Sequence[tuple[str, ...]]) -> str:
 
 
 def print_warnings(lines: Iterable[str]) -> None:
-    """Print each finding (:func:`acqsim.checks.scenario_warnings`) as one ``warning:`` line.
+    """Print each finding (:func:`acqsim.runner.checks.scenario_warnings`) as one ``warning:`` line.
 
     Parameters
     ----------

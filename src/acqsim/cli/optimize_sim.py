@@ -1,6 +1,6 @@
 """``acqsim optimize SCENARIO --simulate``: the flags and the printout (thin).
 
-The search is :func:`acqsim.analysis.design.optimize_simulated`.
+The search is :func:`acqsim.analysis.design.optimize.optimize_simulated`.
 """
 
 from __future__ import annotations
@@ -12,11 +12,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from acqsim.analysis.design import DEFAULT_PARAMS, optimize_figure, optimize_simulated
-from acqsim.checks import check_engine_inputs
+from acqsim.analysis.design.figure import optimize_figure
+from acqsim.analysis.design.optimize import optimize_simulated
+from acqsim.analysis.design.space import DEFAULT_PARAMS
 from acqsim.cli.format import dump_json, fmt, table
 from acqsim.cli.options import as_flags, positive_int, scenario_of, seed
 from acqsim.errors import InputError
+from acqsim.runner.checks import check_engine_inputs
 
 __all__ = ["add_arguments", "cmd_simulate"]
 

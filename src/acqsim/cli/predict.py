@@ -7,11 +7,11 @@ import argparse
 from collections.abc import Callable
 from typing import Any
 
-from acqsim.checks import scenario_warnings
 from acqsim.cli import optimize_sim
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
 from acqsim.cli.options import add_scenario_args, scenario_of
 from acqsim.errors import InputError
+from acqsim.runner.checks import scenario_warnings
 from acqsim.scenario import Scenario
 from acqsim.theory import optimize_numeric, predict
 

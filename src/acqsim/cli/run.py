@@ -9,12 +9,12 @@ from pathlib import Path
 from typing import Any
 
 from acqsim.analysis import precision as prec
-from acqsim.analysis import run_summary
-from acqsim.checks import check_engine_inputs, scenario_warnings
+from acqsim.analysis.compare import run_summary
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
 from acqsim.cli.options import add_scenario_args, as_flags, positive_int, scenario_of, seed
 from acqsim.errors import InputError
-from acqsim.runner import DEFAULT_SHARD, run
+from acqsim.runner.checks import check_engine_inputs, scenario_warnings
+from acqsim.runner.run import DEFAULT_SHARD, run
 from acqsim.scenario import Scenario
 
 __all__ = ["cmd_run", "register"]

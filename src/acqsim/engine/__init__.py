@@ -9,9 +9,9 @@ One trial is one :class:`simpy.Environment`:
   reset (a timeout of t_a costing E_a per terminal);
 * a *detector* process per link (the scanning terminal's beam on the partner's
   detector) jumps from stretch to stretch of detector samples, found from the
-  passes of the beam by the receiver (:func:`acqsim.geometry.find_passes`):
+  passes of the beam by the receiver (:func:`acqsim.scan.passes.find_passes`):
   samples outside the stretches are farther than the skip radius of
-  :func:`acqsim.channel.skip_radius`, whose stated bound caps the probability
+  :func:`acqsim.skip.radius.skip_radius`, whose stated bound caps the probability
   that a skipped stretch would have reached Q-bar. In a stretch it generates
   the jitter, turbulence and coherent SNR sample by sample, averages the SNR
   over T_stat (``sliding`` or ``block``) and fires at the first window whose
@@ -28,24 +28,7 @@ physics modules and never imports :mod:`acqsim.theory`.
 Modules: :mod:`acqsim.engine.config` (:class:`EngineConfig`, derived once from
 a scenario), :mod:`acqsim.engine.link` (:class:`LinkField`: one link during
 one field, its pieces and their detector samples, through the kernel of
-:mod:`acqsim.kernel` or the NumPy reference), :mod:`acqsim.engine.mission`
+:mod:`acqsim.engine.kernel` or the NumPy reference), :mod:`acqsim.engine.mission`
 (the SimPy processes, the :class:`Recorder` and :func:`simulate_trial`; the
 mission process's value is the :class:`TrialResult`).
 """
-
-from __future__ import annotations
-
-from acqsim.engine.config import SAMPLING_MODES, EngineConfig
-from acqsim.engine.link import PIECE, LinkField, StretchResult
-from acqsim.engine.mission import Recorder, TrialResult, simulate_trial
-
-__all__ = [
-    "PIECE",
-    "SAMPLING_MODES",
-    "EngineConfig",
-    "LinkField",
-    "Recorder",
-    "StretchResult",
-    "TrialResult",
-    "simulate_trial",
-]

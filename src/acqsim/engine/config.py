@@ -6,18 +6,16 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from acqsim import geometry
-from acqsim.channel import (
-    LinkBudget,
-    SkipRadius,
-    interval_pair_correlations,
-    jitter_splits,
-    skip_radius,
-)
-from acqsim.kernel import KERNELS, default_kernel
+from acqsim.engine.kernel import KERNELS, default_kernel
+from acqsim.physics.channel import LinkBudget
+from acqsim.physics.turbulence import TurbulenceModel
+from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration.psd import from_psd_file
+from acqsim.scan import spiral
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
-from acqsim.turbulence import TurbulenceModel
-from acqsim.vibration import VibrationModel, from_psd_file
+from acqsim.skip.intervals import interval_pair_correlations
+from acqsim.skip.moments import jitter_splits
+from acqsim.skip.radius import SkipRadius, skip_radius
 
 __all__ = ["SAMPLING_MODES", "EngineConfig"]
 
@@ -74,12 +72,12 @@ class EngineConfig:
             Master seed (default: the scenario's, else 0).
         miss_probability : float
             Bound on the probability that a skipped stretch would have reached
-            Q-bar (:func:`acqsim.channel.skip_radius`).
+            Q-bar (:func:`acqsim.skip.radius.skip_radius`).
         force_receiver : (float, float), optional
             (rho, theta) pinning the receiver for every field and link
             (deterministic tests); normally the pointing error is random.
         kernel : {"numba", "numpy"}, optional
-            Sample-evaluation kernel (:mod:`acqsim.kernel`); default from the
+            Sample-evaluation kernel (:mod:`acqsim.engine.kernel`); default from the
             ``ACQSIM_KERNEL`` environment variable, else ``numba``.
         """
         if sampling not in SAMPLING_MODES:
@@ -103,7 +101,7 @@ class EngineConfig:
         budget = link_budget(scenario)
         p_t = design_transmit_power(scenario)
         omega = scenario.divergence
-        t_field = geometry.field_duration(scenario.fou, scenario.pitch, scenario.speed)
+        t_field = spiral.field_duration(scenario.fou, scenario.pitch, scenario.speed)
         peak_gain = budget.peak_gain(omega)
         snr_per_gain = budget.snr_per_gain(p_t)
         peak_snr = float(snr_per_gain * peak_gain * turb.scale)

@@ -9,9 +9,10 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from acqsim import geometry, kernel, spiral
+from acqsim.engine import kernel
 from acqsim.engine.config import EngineConfig
-from acqsim.pointing import pointing_draw
+from acqsim.physics.pointing import pointing_draw
+from acqsim.scan import passes, spiral
 from acqsim.streams import BlockStream, fov_draw, stream_key
 
 
@@ -69,7 +70,7 @@ class LinkField:
         self.st = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_TURB))
         self._st_y: BlockStream | None = None  # lane of the Y factor, made on first use
         radius = max(cfg.skip.radius, 1e-12)
-        self.passes = geometry.find_passes(rho, theta, cfg.pitch, cfg.speed, cfg.fou, radius)
+        self.passes = passes.find_passes(rho, theta, cfg.pitch, cfg.speed, cfg.fou, radius)
         self.pieces = self._pieces()
         self.next_piece = 0
         self.current: StretchResult | None = None
@@ -123,7 +124,7 @@ class LinkField:
     def evaluate(self, e0: int, e1: int) -> StretchResult:
         """Window averages for window ends e0..e1, up to the first that reaches Q-bar.
 
-        Runs the configured kernel (:mod:`acqsim.kernel`): ``numba`` stops
+        Runs the configured kernel (:mod:`acqsim.engine.kernel`): ``numba`` stops
         generating samples at the first crossing, ``numpy``
         (:meth:`evaluate_reference`) evaluates the whole piece; both give the
         same averages to rounding (about 1e-15 of Q-bar) up to the crossing.
@@ -135,11 +136,11 @@ class LinkField:
     def evaluate_fast(self, e0: int, e1: int) -> StretchResult:
         """The compiled path of :meth:`evaluate`: chunk by chunk, early exit.
 
-        Chunks of :data:`acqsim.kernel.CHUNK` samples aligned to the field
+        Chunks of :data:`acqsim.engine.kernel.CHUNK` samples aligned to the field
         start; per chunk the jitter comes from the NumPy matrix product and
-        the spiral's exact nodes from :func:`acqsim.spiral.position_nodes`,
+        the spiral's exact nodes from :func:`acqsim.scan.spiral.position_nodes`,
         the interpolated positions with the squared offset and the window scan
-        from :mod:`acqsim.kernel`, the exponential from NumPy. ``averages``
+        from :mod:`acqsim.engine.kernel`, the exponential from NumPy. ``averages``
         ends at the crossing.
         """
         cfg = self.cfg
@@ -226,7 +227,7 @@ class LinkField:
         s0 = e0 - n + 1  # first sample of the first window (may be < 0: before the field)
         first = max(s0, 0)
         count = e1 + 1 - first
-        x, y = geometry.sample_positions(first, e1 + 1, cfg.sample_rate_Hz, cfg.pitch, cfg.speed)
+        x, y = spiral.sample_positions(first, e1 + 1, cfg.sample_rate_Hz, cfg.pitch, cfg.speed)
         jx, jy = cfg.vibration.window(self.sx, self.sy, first, e1 + 1)
         # phi^2 = |nominal + jitter - receiver|^2, in place in x
         x += jx

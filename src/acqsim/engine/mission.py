@@ -10,7 +10,7 @@ import simpy
 
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.link import LinkField
-from acqsim.events import COLUMNS, EVENTS, EventRecorder
+from acqsim.io.events import COLUMNS, EVENTS, EventRecorder
 
 __all__ = ["Recorder", "TrialResult", "simulate_trial"]
 
@@ -48,7 +48,7 @@ class Recorder:
     duration each), :meth:`reset` adds E_a per scanning terminal. A row's
     ``power_W`` is P_t while its terminal transmits and 0 otherwise; its
     columns are checked against the event-log schema
-    (:data:`acqsim.events.COLUMNS`), so a misspelt fact raises.
+    (:data:`acqsim.io.events.COLUMNS`), so a misspelt fact raises.
     """
 
     def __init__(self, cfg: EngineConfig, trial: int, out: EventRecorder | None) -> None:

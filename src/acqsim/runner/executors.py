@@ -21,7 +21,7 @@ from typing import Any, Protocol, cast
 
 from threadpoolctl import threadpool_limits
 
-from acqsim.engine import EngineConfig
+from acqsim.engine.config import EngineConfig
 from acqsim.errors import ParameterError
 from acqsim.runner.shards import run_shard
 

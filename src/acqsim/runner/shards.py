@@ -19,8 +19,10 @@ from typing import Any
 
 import pandas as pd
 
-from acqsim.engine import EngineConfig, TrialResult, simulate_trial
-from acqsim.eventlog import EventRecorder, write_shard
+from acqsim.engine.config import EngineConfig
+from acqsim.engine.mission import TrialResult, simulate_trial
+from acqsim.io.eventlog import write_shard
+from acqsim.io.events import EventRecorder
 from acqsim.scenario import scenario_from_dict
 
 __all__ = [

@@ -1,0 +1,99 @@
+"""Control variates of a run: companions and controls from a run's trials and log.
+
+Builds a run's :class:`acqsim.analysis.cv.companion.CompanionModel`, the
+``cv_*`` fields of its per-trial table, the check that a log's
+``field_start`` draws are the regenerated ones, and paired runs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from acqsim.analysis.cv.companion import CompanionModel, companion_controls
+from acqsim.analysis.cv.estimator import cv_fields, paired_difference
+from acqsim.physics.pointing import pointing_draw
+from acqsim.scenario import Scenario
+from acqsim.streams import fov_draw
+
+__all__ = [
+    "logged_draw_mismatches",
+    "paired_runs",
+    "run_cv_fields",
+    "run_model",
+]
+
+
+def run_model(
+    scenario: Scenario, seed: int, transmit_power_W: float, mode: str | None = None
+) -> CompanionModel:
+    """The companion of a run (``mode`` defaults to the scenario's)."""
+    return CompanionModel.from_scenario(scenario, seed, transmit_power_W, mode)
+
+
+def run_cv_fields(model: CompanionModel, trials: Any) -> dict[str, dict[str, Any]]:
+    """``cv_*`` fields of ``energy_J`` and ``time_s`` for a per-trial table (``trial``,
+    ``energy_J``, ``time_s`` columns), and a ``companion`` entry with the exact means."""
+    idx = np.asarray(trials["trial"], dtype=np.int64)
+    values = {k: np.asarray(trials[k], dtype=float) for k in ("energy_J", "time_s")}
+    return cv_fields(model, idx, values)
+
+
+def logged_draw_mismatches(model: CompanionModel, events: Any) -> int:
+    """``field_start`` rows of a log whose (rho, theta, in_fov) are not the regenerated draws.
+
+    Non-zero means the log was not written by an engine drawing through
+    :mod:`acqsim.streams` with this seed (e.g. another version): the companion
+    would not be the trials' and its estimate must not be used.
+    """
+    rows = events[events["event"] == "field_start"]
+    bad = 0
+    for trial, fld, link, rho, theta, fov in zip(
+        rows["trial"],
+        rows["field"],
+        rows["link"],
+        rows["rho_rad"],
+        rows["theta_rad"],
+        rows["in_fov"],
+        strict=True,
+    ):
+        pf = int(fld) if model.redraw else 0
+        r, t = pointing_draw(model.seed, int(trial), pf, int(link), model.kappa)
+        f = fov_draw(model.seed, int(trial), int(fld), int(link), model.p_v)
+        bad += (r, t, f) != (float(rho), float(theta), bool(fov))
+    return bad
+
+
+def paired_runs(
+    model_a: CompanionModel, trials_a: Any, model_b: CompanionModel, trials_b: Any
+) -> dict[str, Any]:
+    """Paired differences a - b of mean energy and time on the trials both runs hold.
+
+    Runs with the same master seed share every trial's pointing and
+    field-of-view draws (common random numbers; T1's link of a dual-scan trial
+    is the scan-stare trial's), so the per-trial differences have far less
+    variance than either run; both runs' companions are controls.
+    """
+    ia = np.asarray(trials_a["trial"], dtype=np.int64)
+    ib = np.asarray(trials_b["trial"], dtype=np.int64)
+    common = np.intersect1d(ia, ib)
+    out: dict[str, Any] = {"trials": int(common.size), "common_seed": model_a.seed == model_b.seed}
+    pos_a = {int(t): i for i, t in enumerate(ia)}
+    pos_b = {int(t): i for i, t in enumerate(ib)}
+    sel_a = np.array([pos_a[int(t)] for t in common], dtype=np.int64)
+    sel_b = np.array([pos_b[int(t)] for t in common], dtype=np.int64)
+    usable = model_a.available and model_b.available and common.size > 6
+    if usable:
+        ca = companion_controls(model_a, common).matrix
+        cb = companion_controls(model_b, common).matrix
+    for key in ("energy_J", "time_s"):
+        ya = np.asarray(trials_a[key], dtype=float)[sel_a]
+        yb = np.asarray(trials_b[key], dtype=float)[sel_b]
+        if usable:
+            cycle = max(model_a.field_cycle(key), model_b.field_cycle(key))
+            out[key] = paired_difference(ya, ca, model_a.means, yb, cb, model_b.means, cycle)
+        else:
+            z = np.zeros((ya.size, 0))
+            out[key] = paired_difference(ya, z, [], yb, z, [])
+    return out

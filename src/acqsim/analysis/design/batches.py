@@ -1,0 +1,212 @@
+"""Batch execution of :mod:`acqsim.analysis.design.optimize`: in this process, in workers or on Dask.
+
+A task is one candidate's scenario values and some of its batches (seed,
+run directory); :class:`Executor` runs tasks through :func:`acqsim.runner.run.run`
+and yields their per-trial energy and time; :class:`ProgressBar` shows the
+budget spent.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+
+from acqsim.errors import ParameterError
+from acqsim.runner.executors import start_worker
+from acqsim.runner.run import run
+from acqsim.scenario import scenario_from_dict
+
+__all__ = ["Executor", "ProgressBar", "Task"]
+
+
+def _run_batches(
+    values: dict[str, Any], batches: list[tuple[int, str | None]], trials: int, shard_size: int
+) -> list[tuple[list[float], list[float]]]:
+    """Batches of one candidate through :func:`acqsim.runner.run.run`, in this process.
+
+    One candidate's batches go to one worker together: the engine
+    configuration's skip-radius bound (seconds for a scintillating channel)
+    is then derived once per candidate and worker (it is cached per process).
+    Returns energy and time per trial of each batch, ``batches`` being
+    (seed, run directory or None).
+    """
+    scenario = scenario_from_dict(values)
+    out = []
+    for seed, where in batches:
+        res = run(
+            scenario,
+            trials=trials,
+            seed=seed,
+            out=where,
+            workers=1,
+            shard_size=shard_size,
+            quiet=True,
+        )
+        tr = res.trials
+        out.append((tr["energy_J"].astype(float).tolist(), tr["time_s"].astype(float).tolist()))
+    return out
+
+
+Task = tuple[dict[str, Any], list[tuple[int, str | None]], int, int]
+
+
+class Executor:
+    """Runs batches: in this process, in local worker processes or on Dask.
+
+    Pools (or the client) live for the whole search, so a batch costs no pool
+    start. Local workers are single-process pools fed one task at a time: a
+    free worker takes a task of a candidate it has run before (its engine
+    configuration, whose skip-radius bound costs seconds, is cached there),
+    else one no worker has met, else any.
+    """
+
+    def __init__(self, workers: int, dask: str | Any | None) -> None:
+        """``workers`` local processes (1: this process) or ``dask`` (an address or a client)."""
+        self.workers = workers if dask is None else 8
+        self.dask = dask
+        self.pools: list[Any] = []
+        self.known: list[set[Any]] = []
+        self.client: Any = None
+        self.own_client = False
+
+    def __enter__(self) -> Executor:
+        """Start the pools or connect to the scheduler.
+
+        Raises
+        ------
+        ParameterError
+            If Dask is asked for and not installed, or the scheduler is unreachable.
+        """
+        if self.dask is not None:
+            try:
+                import distributed
+            except ImportError:
+                raise ParameterError(
+                    "dask", "the dask extra is not installed (pip install 'acqsim[dask]')"
+                ) from None
+            if isinstance(self.dask, str):
+                try:
+                    client_cls: Any = distributed.Client
+                    self.client = client_cls(self.dask, timeout="10s")
+                except (OSError, TimeoutError) as exc:
+                    raise ParameterError(
+                        "dask", f"cannot reach the scheduler ({exc})", self.dask
+                    ) from None
+                except ValueError as exc:
+                    raise ParameterError(
+                        "dask", f"not a scheduler address ({exc})", self.dask
+                    ) from None
+                self.own_client = True
+            else:
+                self.client = self.dask
+        elif self.workers > 1:
+            ctx = mp.get_context("forkserver")
+            ctx.set_forkserver_preload(["acqsim.runner.executors"])  # as the runner's pool
+
+            self.pools = [
+                ProcessPoolExecutor(
+                    max_workers=1,
+                    mp_context=ctx,
+                    initializer=start_worker,  # one BLAS thread; ends with this process
+                    initargs=(os.getpid(),),
+                )
+                for _ in range(self.workers)
+            ]
+            self.known = [set() for _ in self.pools]
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Shut the pools down; close the client if this executor opened it."""
+        for pool in self.pools:
+            pool.shutdown(wait=True, cancel_futures=True)
+        if self.own_client and self.client is not None:
+            self.client.close()
+
+    def map(
+        self, tasks: list[Task], keys: Sequence[Any]
+    ) -> Iterator[tuple[int, list[tuple[list[float], list[float]]]]]:
+        """Yields (task index, result) as tasks finish; ``keys[i]`` names task i's candidate."""
+        if self.client is not None:
+            import distributed
+
+            futs = {
+                self.client.submit(_run_batches, *t, pure=False): i for i, t in enumerate(tasks)
+            }
+            completed: Any = distributed.as_completed
+            for fut in completed(list(futs)):
+                yield futs[fut], fut.result()
+        elif self.pools:
+            yield from self._map_local(tasks, keys)
+        else:
+            for i, t in enumerate(tasks):
+                yield i, _run_batches(*t)
+
+    def _map_local(
+        self, tasks: list[Task], keys: Sequence[Any]
+    ) -> Iterator[tuple[int, list[tuple[list[float], list[float]]]]]:
+        """:meth:`map` on the local pools, a task to a worker that knows its candidate."""
+        pending = list(range(len(tasks)))
+        running: dict[Any, tuple[int, int]] = {}
+        free = list(range(len(self.pools)))
+        while pending or running:
+            while free and pending:
+                w = free.pop(0)
+                seen = set().union(*self.known)
+                pick = next((i for i in pending if keys[i] in self.known[w]), None)
+                if pick is None:
+                    pick = next((i for i in pending if keys[i] not in seen), pending[0])
+                pending.remove(pick)
+                self.known[w].add(keys[pick])
+                running[self.pools[w].submit(_run_batches, *tasks[pick])] = (pick, w)
+            done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for fut in done:
+                i, w = running.pop(fut)
+                free.append(w)
+                yield i, fut.result()
+
+
+class ProgressBar:
+    """A rich progress bar of the budget on standard error (only on a terminal)."""
+
+    def __init__(self, total: int, quiet: bool) -> None:
+        """A bar to ``total`` trials; none if ``quiet`` or standard error is no terminal."""
+        self.bar: Any = None
+        if quiet or not sys.stderr.isatty():
+            return
+        self.bar = Progress(
+            TextColumn("[bold]optimize trials"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[stage]}"),
+            TimeElapsedColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        )
+        self.task = self.bar.add_task("optimize", total=total, stage="")
+        self.bar.start()
+
+    def update(self, done: int, stage: str) -> None:
+        """Show ``done`` trials spent, in ``stage``."""
+        if self.bar is not None:
+            self.bar.update(self.task, completed=done, stage=stage)
+
+    def stop(self) -> None:
+        """Remove the bar."""
+        if self.bar is not None:
+            self.bar.stop()

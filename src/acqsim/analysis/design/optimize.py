@@ -1,0 +1,572 @@
+"""Design by simulation: the scan parameters that minimise the *simulated* mission energy.
+
+The closed-form optimum (:func:`acqsim.theory.optimum`: d_opt of eq. 21,
+tau = 1/2, U_opt from eq. 26 or 45) holds where the model's assumptions
+hold. :func:`optimize_simulated` searches the design parameters (by default
+the spiral pitch d, the coverage factor tau and the FOU U) for the lowest
+simulated mean energy (or time, or energy under a cap on the mean time),
+starting from the analytic optimum, and says how much it saves against it.
+
+Method
+------
+*Common random numbers.* Trials are run in batches; batch ``b`` of every
+candidate is :func:`acqsim.runner.run.run` with the same seed (derived from the
+master seed and ``b``) and trials ``0 .. B-1``. Every random number of the
+engine is keyed by (seed, trial, field, link, kind) and none by a design
+parameter, so trial ``k`` of batch ``b`` sees the same pointing errors
+(Rayleigh kappa), field-of-view draws and jitter/scintillation streams for
+every candidate. Candidates are compared by paired differences, trial by
+trial, which removes the variance they share.
+
+*Search.* Rounds of successive halving (Karnin et al., ICML 2013) on a grid
+refined around the leader: round ``r`` takes the ``3^k`` grid
+``centre + h_r {-1, 0, 1}^k`` (in log d, tau, log U; clipped to the bounds),
+its centre the leader of the round before (the analytic optimum in round 0),
+``h_{r+1} = h_r / 2``. In a round the selection budget is spent in rungs:
+every survivor gets the same batches, is ranked by its mean over them (all
+survivors share them: a paired ranking) and the better half goes on with
+twice the trials. A candidate met before keeps its batches. The halving's
+winner then meets the incumbent on fresh batches (not used by either in a
+decision) with the rest of the round's share, and replaces it only if the
+paired mean difference favours it by more than one standard error.
+
+*Control variates.* Every mean and paired difference is also estimated with
+the regression control-variate estimator on the candidate's *own*
+sharp-threshold companion (:mod:`~acqsim.analysis.design.cv`): the same
+regenerated pointing and field-of-view draws (common random numbers), the
+candidate's d, tau, U and v in the success rule and in the exact means of the
+controls. The halving ranks on controlled means, the confirmation and the
+tolerance rule use the controlled paired difference and its interval; the
+plain estimate is kept beside each one, and used (with a note) where the
+companion is not defined or its interval is the wider one (few trials; see
+:mod:`~acqsim.analysis.design.cv`).
+
+*Stopping.* The budget (trials) is a hard cap. A share of it (``validation``,
+default a quarter) is kept for the end; with ``tolerance`` set, the search
+also stops refining when no candidate of the last round can be better than
+the leader by more than ``tolerance`` of its energy (upper 95 % bound of the
+paired difference), and the rest of the budget goes to the validation.
+
+*Validation.* The leader and the analytic optimum are re-simulated on fresh
+batches (seeds never used in the search), so that the reported energy,
+time and saving carry no selection bias (the search's own means of its
+winner are biased low). The saving is the paired difference analytic minus
+leader on those trials, with its 95 % interval (controlled, the plain CLT
+one beside).
+
+*Surface.* A quadratic in the search coordinates, fitted by weighted least
+squares to the candidates' means adjusted by common random numbers (see
+:func:`adjusted_means`), is drawn with the explored points
+(:func:`optimize_figure`); it shows the shape of the optimum and is not used
+to pick the answer.
+
+Run directory: ``out/_optimize.json`` (the settings; a second call with
+the same settings resumes, a call with other settings is refused), one
+runner directory a candidate and batch (``design=K/kind=sel/batch=B/``,
+``kind=val`` for the validation: hive-style, so the directory reads as one
+Parquet dataset), the result in ``out/_result.json``. Batches run in this
+process, in local worker processes or on a Dask cluster, each through
+:func:`acqsim.runner.run.run`, so the shards are the runner's.
+
+Modules: the design space and candidates in
+:mod:`~acqsim.analysis.design.space`, the batch execution in
+:mod:`~acqsim.analysis.design.batches`, the statistics of designs in
+:mod:`~acqsim.analysis.design.stats`, the search state in
+:mod:`~acqsim.analysis.design.search`, the figure in
+:mod:`~acqsim.analysis.design.figure`; this module holds the entry points
+and re-exports the public names of the others.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from acqsim.analysis.design.batches import Executor, ProgressBar, Task
+from acqsim.analysis.design.search import Search
+from acqsim.analysis.design.space import (
+    DEFAULT_PARAMS,
+    Candidate,
+    batch_seed,
+    design_dir_name,
+    design_space,
+)
+from acqsim.analysis.design.stats import (
+    adjusted_means,
+    closed_form_energy,
+    fit_surface,
+    trial_interval,
+)
+from acqsim.analysis.statistics import Z95
+from acqsim.atomic import write_text
+from acqsim.errors import ParameterError
+from acqsim.scenario import Scenario
+from acqsim.theory import optimize_numeric
+
+__all__ = [
+    "DESCRIPTION",
+    "OBJECTIVES",
+    "RESULT",
+    "compare_designs",
+    "default_batch",
+    "optimize_simulated",
+]
+
+OBJECTIVES = ("energy", "time")
+DESCRIPTION = "_optimize.json"
+RESULT = "_result.json"
+
+
+def _finite(obj: Any) -> Any:
+    """``obj`` with non-finite floats as None (standard JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def _prepare(root: Path, desc: dict[str, Any]) -> None:
+    """Create the run directory ``root`` and write its settings ``desc``.
+
+    Raises
+    ------
+    ParameterError
+        If ``root`` is not a directory, holds another optimisation's settings
+        or cannot be written.
+    """
+    if root.exists() and not root.is_dir():
+        raise ParameterError("out", "exists and is not a directory", root)
+    file = root / DESCRIPTION
+    if file.exists():
+        try:
+            old = json.loads(file.read_text())
+        except (OSError, ValueError):
+            old = None
+        if old != desc:
+            raise ParameterError(
+                "out",
+                "holds another optimisation (scenario, parameters, budget, batch, seed or "
+                "objective differ); choose another directory",
+                root,
+            )
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        write_text(file, json.dumps(desc, indent=2, sort_keys=True))
+    except OSError as exc:
+        raise ParameterError("out", f"cannot write ({exc.strerror or exc})", root) from None
+
+
+def default_batch(budget: int) -> int:
+    """Trials a batch: about budget / 600 (a round's first rung gives every
+    candidate of a 27-point grid one batch), at least 5."""
+    return max(5, budget // 600)
+
+
+def optimize_simulated(
+    scenario: Scenario,
+    *,
+    budget: int,
+    params: Sequence[str] = DEFAULT_PARAMS,
+    objective: str = "energy",
+    time_cap_s: float | None = None,
+    seed: int | None = None,
+    out: str | Path | None = None,
+    batch: int | None = None,
+    rounds: int = 3,
+    validation: float = 0.25,
+    tolerance: float | None = None,
+    workers: int = 1,
+    dask: str | Any | None = None,
+    quiet: bool = True,
+    shard_size: int | None = None,
+    controlled: bool = True,
+) -> dict[str, Any]:
+    """Optimise the design parameters on the simulated mission (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission (its mode is kept).
+    budget : int
+        Total trials (search + validation), a hard cap.
+    params : sequence of str
+        Scenario keys searched (units as in the keys).
+    objective : {"energy", "time"}
+        Mean energy (J) or mean acquisition time (s).
+    time_cap_s : float, optional
+        With ``energy``, candidates whose mean time exceeds it rank last.
+    seed : int, optional
+        Master seed (default: the scenario's ``run.seed``, else 0).
+    out : str or Path, optional
+        Directory for the batches and the result (None: no files, no resumption).
+    batch : int, optional
+        Trials a batch (default :func:`default_batch`).
+    rounds : int
+        Grid refinements (step halved each round).
+    validation : float
+        Share of the budget kept for the final re-simulation.
+    tolerance : float, optional
+        Stop refining once no candidate of a round can beat the leader by more
+        than this fraction of its objective (95 % upper bound of the paired difference).
+    workers : int
+        Local worker processes running batches (1: in this process).
+    dask : str or distributed.Client, optional
+        A Dask scheduler address or client to run the batches on.
+    quiet : bool
+        No progress bar.
+    shard_size : int, optional
+        Trials a shard of each batch's run directory (default: the batch).
+    controlled : bool
+        Control-variate estimates (each candidate's sharp-threshold companion)
+        in the decisions and the output where defined; False: plain only.
+
+    Returns
+    -------
+    dict
+        ``analytic`` (as :func:`acqsim.theory.optimize_numeric`), ``simulated``
+        (parameters, ``energy_J`` and ``time_s`` with ``mean`` and ``ci95``),
+        ``analytic_resimulated``, ``saving_J`` and ``saving_s`` (analytic minus
+        simulated optimum, paired), ``trials`` (all trials simulated or reused),
+        and the search's record (``search``). Every estimate is controlled
+        where defined (``estimate: "controlled"``, with ``correlation`` and
+        ``variance_reduction``) and carries the plain one in ``plain``; where
+        it is not, ``estimate: "plain"`` and ``note`` says why.
+    """
+    t0 = time.perf_counter()
+    if objective not in OBJECTIVES:
+        raise ParameterError("objective", f"must be one of {', '.join(OBJECTIVES)}", objective)
+    if time_cap_s is not None and not (time_cap_s > 0 and math.isfinite(time_cap_s)):
+        raise ParameterError("time_cap_s", f"must be a positive number (got {time_cap_s:g})")
+    if time_cap_s is not None and objective != "energy":
+        raise ParameterError("time_cap_s", "applies to the energy objective only")
+    if budget < 1:
+        raise ParameterError("budget", f"must be >= 1 (got {budget})")
+    if rounds < 1:
+        raise ParameterError("rounds", f"must be >= 1 (got {rounds})")
+    if not 0.0 < validation < 1.0:
+        raise ParameterError("validation", f"must be in (0, 1) (got {validation})")
+    if tolerance is not None and not tolerance >= 0:
+        raise ParameterError("tolerance", f"must be >= 0 (got {tolerance})")
+    b = default_batch(budget) if batch is None else int(batch)
+    if b < 2:
+        raise ParameterError("batch", f"must be >= 2 (got {b})")
+    if 8 * b > budget:
+        raise ParameterError(
+            "budget", f"too small for batches of {b} trials (at least {8 * b})", budget
+        )
+    seed = scenario.resolve_seed(seed)
+    space = design_space(scenario, list(params))
+    root = Path(out) if out is not None else None
+    if root is not None:
+        _prepare(
+            root,
+            {
+                "kind": "acqsim-optimize",
+                "version": 1,
+                "scenario_hash": scenario.content_hash,
+                "scenario": scenario.values,
+                "params": [p.key for p in space],
+                "budget": int(budget),
+                "batch": b,
+                "seed": int(seed),
+                "objective": objective,
+                "time_cap_s": time_cap_s,
+                "rounds": int(rounds),
+                "validation": validation,
+                "tolerance": tolerance,
+                **({} if controlled else {"controlled": False}),
+            },
+        )
+    analytic = optimize_numeric(scenario)
+    shard = shard_size or b
+    bar = ProgressBar(budget, quiet)
+    try:
+        with Executor(max(1, workers), dask) as ex:
+            s = Search(
+                scenario,
+                space,
+                budget=budget,
+                batch=b,
+                seed=seed,
+                objective=objective,
+                time_cap_s=time_cap_s,
+                root=root,
+                executor=ex,
+                bar=bar,
+                shard_size=shard,
+                controlled=controlled,
+            )
+            result = _optimize(s, analytic, rounds, validation, tolerance)
+    finally:
+        bar.stop()
+    result["wall_s"] = time.perf_counter() - t0
+    if root is not None:
+        write_text(root / RESULT, json.dumps(_finite(result), indent=2))
+    return result
+
+
+def _optimize(
+    s: Search,
+    analytic: dict[str, Any],
+    rounds: int,
+    validation: float,
+    tolerance: float | None,
+) -> dict[str, Any]:
+    """The rounds, the validation and the result of :func:`optimize_simulated`.
+
+    Parameters
+    ----------
+    s : Search
+        The search state (candidates, executor, budget).
+    analytic : dict
+        The closed-form optimum (:func:`acqsim.theory.optimize_numeric`).
+    rounds : int
+        Grid refinements.
+    validation : float
+        Share of the budget kept for the validation.
+    tolerance : float or None
+        The early-stopping tolerance (fraction of the leader's objective).
+
+    Returns
+    -------
+    dict
+        The result :func:`optimize_simulated` returns, without ``wall_s``.
+
+    Raises
+    ------
+    ParameterError
+        If no budget is left for one validation batch.
+    """
+    start = {p.key: p.start for p in s.params}
+    origin = s.candidate(start)
+    selection_budget = int(s.budget * (1.0 - validation))
+    centre = start
+    leader = origin
+    record: list[dict[str, Any]] = []
+    stop = "budget"
+    for r in range(rounds):
+        s.stage = f"round {r + 1}/{rounds}"
+        grid = s.grid(centre, 0.5**r)
+        left = selection_budget - s.used
+        share = left // (rounds - r)
+        if share < s.batch:
+            break
+        used0 = s.used
+        incumbent = leader
+        winner, n = s.halving(grid, (2 * share) // 3)
+        entry: dict[str, Any] = {
+            "round": r + 1,
+            "step_scale": 0.5**r,
+            "candidates": len(grid),
+            "halving_winner": dict(winner.params),
+            "halving_batches": n,
+        }
+        if winner is not incumbent:
+            # confirm on batches neither has used in a decision: no selection bias
+            first = max(max(winner.selection, default=-1), max(incumbent.selection, default=-1)) + 1
+            m = (share - (s.used - used0)) // (2 * s.batch)
+            if m >= 1:
+                fresh = list(range(first, first + m))
+                s.ensure([(c, "sel", b) for c in (winner, incumbent) for b in fresh])
+                diff = s.paired(incumbent, winner, fresh)
+                entry["confirmation"] = {
+                    "batches": [fresh[0], fresh[-1] + 1],
+                    "incumbent_minus_winner": diff,
+                }
+                if s.better(winner, incumbent, fresh):
+                    leader = winner
+            else:
+                entry["confirmation"] = None  # no budget left: the incumbent stays
+        centre = leader.params
+        entry["leader"] = dict(leader.params)
+        entry["trials_used"] = s.used
+        record.append(entry)
+        if tolerance is not None and s.close_enough(leader, grid, tolerance):
+            stop = "tolerance"
+            break
+    # validation: fresh batches for the leader and the analytic optimum, paired
+    s.stage = "validation"
+    pair = [leader] if leader is origin else [leader, origin]
+    n_val = (s.budget - s.used) // (len(pair) * s.batch)
+    if n_val < 1:
+        raise ParameterError(
+            "budget", "nothing left for the validation batches; raise the budget", s.budget
+        )
+    s.ensure([(c, "val", b) for c in pair for b in range(n_val)])
+    val = list(range(n_val))
+    cv = s.cv
+    ref = max(s.cands.values(), key=lambda c: (len(c.selection), -c.index))
+    means = adjusted_means(list(s.cands.values()), ref, s.objective)
+    surface = fit_surface(s.params, list(s.cands.values()), means)
+    explored = []
+    for c in s.cands.values():
+        mean, se, se_paired = means.get(c.index, (math.nan, math.nan, math.nan))
+        own = sorted(c.selection)
+        point: dict[str, Any] = {
+            "index": c.index,
+            "parameters": dict(c.params),
+            "trials": len(c.selection) * s.batch,
+            f"{s.objective}_adjusted": {
+                "mean": mean,
+                "sem": se,
+                "ci95": [mean - Z95 * se, mean + Z95 * se],
+                "paired_sem": se_paired,
+            },
+            "analytic_energy_J": closed_form_energy(s.scenario, c.params),
+            "dir": c.dir,
+        }
+        if own:
+            point["energy_J"] = cv.mean(c, "sel", own, "energy_J")
+            point["time_s"] = cv.mean(c, "sel", own, "time_s")
+        for name, other in (("minus_analytic", origin), ("minus_leader", leader)):
+            common = sorted(set(own) & set(other.selection))
+            if common:
+                point[name] = {
+                    q: cv.difference(c, other, "sel", common, q) for q in ("energy_J", "time_s")
+                }
+        why = cv.reason(c)
+        if why is not None:
+            point["cv_note"] = why
+        explored.append(point)
+    sim: dict[str, Any] = {
+        "parameters": dict(leader.params),
+        "energy_J": cv.mean(leader, "val", val, "energy_J"),
+        "time_s": cv.mean(leader, "val", val, "time_s"),
+    }
+    if s.time_cap_s is not None:
+        sim["time_cap_s"] = s.time_cap_s
+        sim["meets_time_cap"] = bool(sim["time_s"]["mean"] <= s.time_cap_s)
+    fallbacks = sorted({e["cv_note"] for e in explored if "cv_note" in e})
+    return {
+        "analytic": analytic,
+        "analytic_parameters": dict(origin.params),
+        "simulated": sim,
+        "analytic_resimulated": {
+            "parameters": dict(origin.params),
+            "energy_J": cv.mean(origin, "val", val, "energy_J"),
+            "time_s": cv.mean(origin, "val", val, "time_s"),
+        },
+        "saving_J": cv.difference(origin, leader, "val", val, "energy_J"),
+        "saving_s": cv.difference(origin, leader, "val", val, "time_s"),
+        "trials": s.used,
+        "search": {
+            "method": "successive halving on a refined grid, common random numbers, "
+            "control variates (each candidate's sharp-threshold companion)",
+            "estimates": {
+                "controlled": cv.enabled,
+                "halving_rungs_ranked_on": {
+                    k: s.ranked_by.count(k) for k in ("controlled", "plain")
+                },
+                "fallbacks": fallbacks,
+            },
+            "objective": s.objective,
+            "budget": s.budget,
+            "batch": s.batch,
+            "seed": s.seed,
+            "stop": stop,
+            "selection_trials": sum(len(c.selection) for c in s.cands.values()) * s.batch,
+            "validation_trials": n_val * s.batch * len(pair),
+            "rounds": record,
+            "params": [
+                {
+                    "key": p.key,
+                    "start": p.start,
+                    "lo": p.lo,
+                    "hi": p.hi,
+                    "log": p.log,
+                    "step": p.step,
+                }
+                for p in s.params
+            ],
+            "reference_index": ref.index,
+            "explored": explored,
+            "surface": None
+            if surface is None
+            else {"centre_z": list(surface.centre), "coefficients": list(surface.coef)},
+        },
+    }
+
+
+# ------------------------------------------------------------ comparison ---
+
+
+def compare_designs(
+    scenario: Scenario,
+    designs: Sequence[dict[str, Any]],
+    *,
+    trials: int,
+    seed: int | None = None,
+    batch: int = 50,
+    out: str | Path | None = None,
+    workers: int = 1,
+    dask: str | Any | None = None,
+) -> dict[str, Any]:
+    """Designs (scenario overrides) simulated on common random numbers, paired against the first.
+
+    Every design runs the same batches (seeds from :func:`batch_seed`, kind
+    ``cmp``), ``trials`` trials each (rounded up to whole batches). Returns
+    each design's mean energy and time with 95 % intervals and the paired
+    differences design minus design 0 (``energy_diff_J``, ``time_diff_s``).
+    ``out`` keeps the run directories (a second call resumes).
+    """
+    if not designs:
+        raise ParameterError("designs", "no design given")
+    if trials < 2 or batch < 2:
+        raise ParameterError("trials", f"trials and batch must be >= 2 (got {trials}, {batch})")
+    seed = scenario.resolve_seed(seed)
+    n = -(-trials // batch)
+    root = Path(out) if out is not None else None
+    cands = [Candidate(i, dict(d), design_dir_name(i)) for i, d in enumerate(designs)]
+    tasks: list[Task] = []
+    owners: list[tuple[Candidate, list[int]]] = []
+    parts = max(1, -(-max(1, workers) // len(cands)))
+    for c in cands:
+        values = scenario.with_overrides(c.params).values
+        for i in range(parts):
+            idx = list(range(i, n, parts))
+            if not idx:
+                continue
+            where = [
+                (
+                    batch_seed(seed, "cmp", b),
+                    None if root is None else str(root / c.dir / "kind=cmp" / f"batch={b}"),
+                )
+                for b in idx
+            ]
+            tasks.append((values, where, batch, batch))
+            owners.append((c, idx))
+    t0 = time.perf_counter()
+    with Executor(max(1, workers), dask) as ex:
+        for i, results in ex.map(tasks, [c.index for c, _ in owners]):
+            c, idx = owners[i]
+            for b, (ee, tt) in zip(idx, results, strict=True):
+                c.selection[b] = (np.asarray(ee, dtype=float), np.asarray(tt, dtype=float))
+    base_e, base_t = cands[0].trials("sel", n)
+    rows = []
+    for c in cands:
+        e, t = c.trials("sel", n)
+        rows.append(
+            {
+                "design": dict(c.params),
+                "energy_J": trial_interval(e),
+                "time_s": trial_interval(t),
+                "energy_diff_J": trial_interval(e - base_e),
+                "time_diff_s": trial_interval(t - base_t),
+                "closed_form_energy_J": closed_form_energy(scenario, c.params),
+            }
+        )
+    return {
+        "designs": rows,
+        "trials": n * batch,
+        "seed": seed,
+        "wall_s": time.perf_counter() - t0,
+    }

@@ -1,0 +1,1 @@
+"""Event records and their Parquet shards (schema, writing, reading, digests)."""

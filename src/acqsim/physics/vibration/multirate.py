@@ -1,0 +1,260 @@
+"""The multi-rate jitter generator: bands of FIRs at decreasing rates, cubic interpolation.
+
+Used by :class:`acqsim.physics.vibration.VibrationModel` for ``method="multirate"``
+(flat spectra at low bandwidths, whose polyphase design would be too long).
+Band ``b`` holds ``[c_b / 2, 2 c_{b-1}]`` around the crossovers
+``c_b = B / K^{b+1}``; each band's FIR runs at its own rate and is
+interpolated to the detector rate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from numpy.typing import NDArray
+from scipy import fft as sfft
+from scipy import signal
+
+from acqsim.streams import BlockStream
+
+__all__ = [
+    "BAND_OVERSAMPLING",
+    "BAND_RATIO",
+    "MAX_BAND_TAPS",
+    "MAX_BAND_UPSAMPLE",
+    "RESOLUTION_DIVISOR",
+    "MultirateBand",
+    "band_plan",
+    "peak_response_squared",
+    "upper_share",
+]
+
+#: Frequency ratio between adjacent bands of the multi-rate generator.
+BAND_RATIO = 8
+#: A band is generated at >= this many times its highest frequency (cubic interpolation).
+BAND_OVERSAMPLING = 16
+#: Largest upsampling factor of a band (bounds the interpolation table).
+MAX_BAND_UPSAMPLE = 65_536
+#: Largest FIR of a band (taps at the band's rate).
+MAX_BAND_TAPS = 65_536
+#: Frequency resolution of a band's FIR: its lower crossover (or lowest PSD feature) / this.
+RESOLUTION_DIVISOR = 8
+
+
+def _smoothstep(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    z = np.clip(z, 0.0, 1.0)
+    return z * z * (3.0 - 2.0 * z)
+
+
+def upper_share(f: NDArray[np.float64], c: float) -> NDArray[np.float64]:
+    """Power share of the band above crossover ``c``: 0 below c/2, 1 above 2c, smooth in log f.
+
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Frequencies (Hz).
+    c : float
+        Crossover frequency (Hz).
+
+    Returns
+    -------
+    numpy.ndarray
+        The share (-) at each frequency, in [0, 1].
+    """
+    with np.errstate(divide="ignore"):
+        x = np.log2(np.maximum(f, 1e-300) / c)
+    return _smoothstep((x + 1.0) / 2.0)
+
+
+def _lagrange_weights(t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cubic Lagrange weights on nodes -1, 0, 1, 2 at positions ``t`` in [0, 1) (rows)."""
+    return np.stack(
+        [
+            -t * (t - 1.0) * (t - 2.0) / 6.0,
+            (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+            -(t + 1.0) * t * (t - 2.0) / 2.0,
+            (t + 1.0) * t * (t - 1.0) / 6.0,
+        ],
+        axis=1,
+    )
+
+
+def peak_response_squared(taps: NDArray[np.float64], points: int) -> NDArray[np.float64]:
+    """Upper bound on ``max_f |H(f)|^2`` of FIR(s) ``taps`` (along axis 0), from a grid.
+
+    ``T(w) = |H(e^{iw})|^2`` is a real trigonometric polynomial of degree
+    ``d = M - 1`` (``M`` taps). On a grid of ``n`` points (spacing ``2 pi / n``)
+    the maximiser lies within ``pi / n`` of a node, and Bernstein's inequality
+    ``max |T'| <= d max |T|`` gives ``max T <= max_grid T / (1 - pi d / n)``.
+    ``n`` is raised to at least ``32 M`` (the factor is then below 1.11; 1.012
+    for the 32-tap polyphase branches on 8192 points).
+    """
+    m = taps.shape[0]
+    n = max(int(points), 32 * m)
+    grid = np.abs(np.fft.rfft(taps, n=n, axis=0)) ** 2
+    factor = 1.0 / (1.0 - math.pi * (m - 1) / n)
+    result: NDArray[np.float64] = grid.max(axis=0) * factor
+    return result
+
+
+class MultirateBand:
+    """One band of the multi-rate generator: an FIR at ``f_b = f_s / L`` and cubic interpolation.
+
+    Low-rate values ``u[k] = sum_j g[j] w[k - j]`` (``w`` white N(0, 1) on the
+    band's lane), computed by FFT on a fixed grid of ``chunk`` outputs
+    anchored at ``k = 0``. Detector sample ``n = q L + p`` is
+
+        y[n] = sum_{i=0}^{3} W[p, i] u[q - 3 + i],
+
+    ``W`` the cubic Lagrange weights at ``t = p / L`` on nodes ``q-3 .. q``
+    (position ``q - 2 + t``), each phase scaled so that ``Var y[n]`` is exactly
+    the band's variance; the interpolation runs on a fixed grid of ``rows``
+    low-rate rows as one matrix product. ``L = 1``: ``y[n] = u[n]``.
+
+    Parameters
+    ----------
+    lane : int
+        The :class:`acqsim.streams.BlockStream` lane of the band's white numbers.
+    upsample : int
+        L, detector samples per low-rate value.
+    sample_rate_Hz : float
+        Detector sample rate ``f_s`` (Hz).
+    amplitude : numpy.ndarray
+        Target amplitude response on a uniform grid from 0 to the band's Nyquist.
+    variance : float
+        The band's variance (rad²).
+    n_taps : int
+        FIR length at the band's rate.
+    kaiser_beta : float
+        Kaiser window parameter of the ``firwin2`` design.
+    """
+
+    def __init__(
+        self,
+        lane: int,
+        upsample: int,
+        sample_rate_Hz: float,
+        amplitude: NDArray[np.float64],
+        variance: float,
+        n_taps: int,
+        kaiser_beta: float,
+    ) -> None:
+        self.lane = lane
+        self.upsample = upsample
+        self.rate_Hz = sample_rate_Hz / upsample
+        nyq = self.rate_Hz / 2.0
+        grid = np.linspace(0.0, nyq, amplitude.size)
+        g = np.asarray(
+            signal.firwin2(
+                n_taps, grid, amplitude, window=("kaiser", kaiser_beta), fs=self.rate_Hz
+            ),
+            dtype=np.float64,
+        )
+        energy = float(np.dot(g, g))
+        if not energy > 0.0:
+            raise ValueError("VibrationModel: a band's filter is empty; raise the resolution")
+        self.taps = g * math.sqrt(variance / energy)
+        self.variance = variance
+        m = n_taps
+        self.chunk = max(4096, 4 * m)
+        self.nfft = int(sfft.next_fast_len(self.chunk + m - 1, real=True))
+        self._spectrum = sfft.rfft(self.taps, self.nfft)
+        big_l = upsample
+        if big_l > 1:
+            rho = np.array([float(np.dot(g[: m - k], g[k:])) / energy for k in range(4)])
+            w = _lagrange_weights(np.arange(big_l) / big_l)
+            cov = rho[np.abs(np.subtract.outer(np.arange(4), np.arange(4)))]
+            var = np.einsum("pi,ij,pj->p", w, cov, w)
+            self.weights = np.ascontiguousarray((w / np.sqrt(var)[:, None]).T)  # (4, L)
+            self.rows = max(1, -(-8192 // big_l))
+        else:
+            self.weights = np.ones((1, 1))
+            self.rows = 1
+        # history of low-rate numbers before floor(n / L) that sample n needs
+        self.history = m - 1 + (3 if big_l > 1 else 0)
+
+    def gain_squared(self, nfft: int = 8192) -> float:
+        """Bound on ``||y||^2 / ||w||^2``: interpolation gain^2 times the FIR's peak response^2."""
+        interp = float(np.sum(np.sum(np.abs(self.weights), axis=0) ** 2))
+        return interp * float(peak_response_squared(self.taps, max(nfft, 16 * self.taps.size)))
+
+    def lowrate(self, stream: BlockStream, k0: int, k1: int) -> NDArray[np.float64]:
+        """``u[k0 .. k1-1]``, each value computed in its grid chunk."""
+        c, m = self.chunk, self.taps.size
+        c0, c1 = k0 // c, (k1 - 1) // c + 1
+        out = np.empty((c1 - c0) * c)
+        for i, cc in enumerate(range(c0, c1)):
+            w = stream.normals(cc * c - m + 1, (cc + 1) * c)
+            conv = sfft.irfft(sfft.rfft(w, self.nfft) * self._spectrum, self.nfft)
+            out[i * c : (i + 1) * c] = conv[m - 1 : m - 1 + c]
+        result: NDArray[np.float64] = out[k0 - c0 * c : k1 - c0 * c]
+        return result
+
+    def window(self, stream: BlockStream, n0: int, n1: int) -> NDArray[np.float64]:
+        """The band's detector samples ``y[n0 .. n1-1]`` (rad), each in its grid chunk."""
+        big_l = self.upsample
+        if big_l == 1:
+            return self.lowrate(stream, n0, n1)
+        r = self.rows
+        c0 = (n0 // big_l) // r
+        c1 = ((n1 - 1) // big_l) // r + 1
+        u = self.lowrate(stream, c0 * r - 3, c1 * r)
+        rows = sliding_window_view(u, 4).reshape(c1 - c0, r, 4)
+        y: NDArray[np.float64] = (rows @ self.weights).reshape(-1)
+        a = n0 - c0 * r * big_l
+        return y[a : a + n1 - n0]
+
+
+def band_plan(
+    bandwidth_Hz: float, sample_rate_Hz: float, lowest_Hz: float
+) -> list[tuple[float, float | None, float | None, int, int]]:
+    """The bands: (top frequency, upper crossover, lower crossover, L, taps) each, top band first.
+
+    Band ``b`` holds ``[c_b / 2, 2 c_{b-1}]`` with crossovers
+    ``c_b = B / K^{b+1}`` (``K`` = :data:`BAND_RATIO`); the last band reaches
+    DC. Enough bands that the last one resolves ``lowest_Hz`` (the lowest
+    frequency at which the PSD has detail; ``B`` for a flat spectrum).
+
+    Parameters
+    ----------
+    bandwidth_Hz : float
+        Upper band edge ``B`` (Hz).
+    sample_rate_Hz : float
+        Detector sample rate ``f_s`` (Hz).
+    lowest_Hz : float
+        Lowest frequency to resolve (Hz).
+
+    Returns
+    -------
+    list of (float, float or None, float or None, int, int)
+        Per band: top frequency (Hz), upper and lower crossover (Hz; None for
+        the top band's upper and the last band's lower), upsampling factor L
+        and number of FIR taps.
+
+    Raises
+    ------
+    ValueError
+        If a band would need more than :data:`MAX_BAND_TAPS` taps.
+    """
+    band, fs, k = bandwidth_Hz, sample_rate_Hz, float(BAND_RATIO)
+    ratio = band / lowest_Hz
+    nb = 1 if ratio <= 1.0 else max(1, math.ceil(math.log(ratio) / math.log(k) - 1e-9))
+    plan: list[tuple[float, float | None, float | None, int, int]] = []
+    for b in range(nb):
+        upper = None if b == 0 else band / k**b
+        lower = band / k ** (b + 1) if b < nb - 1 else None
+        top = band if upper is None else min(band, 2.0 * upper)
+        big_l = max(1, min(MAX_BAND_UPSAMPLE, math.floor(fs / (BAND_OVERSAMPLING * top))))
+        rate = fs / big_l
+        res = (lower if lower is not None else min(lowest_Hz, band)) / RESOLUTION_DIVISOR
+        taps = math.ceil(rate / res)
+        if taps > MAX_BAND_TAPS:
+            raise ValueError(
+                f"VibrationModel: the spectrum's detail at {lowest_Hz:g} Hz needs a {taps}-tap"
+                f" filter (at most {MAX_BAND_TAPS}); the band is too narrow for"
+                f" sample_rate_Hz {fs:g}"
+            )
+        plan.append((top, upper, lower, big_l, taps))
+    return plan

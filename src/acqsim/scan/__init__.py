@@ -1,0 +1,2 @@
+"""Scan patterns: exact beam-centre positions along the path and pass finding (when the
+beam centre comes within a radius of a direction)."""

@@ -1,0 +1,458 @@
+"""The scenario schema: every key with its type, unit and range; validation; overrides.
+
+Keys carry their unit in the name (``divergence_urad``, ``distance_km``). Every
+key is validated at load time: its type, its physical range, and unknown keys
+are rejected with the nearest valid name suggested. Errors raise
+:class:`ScenarioError`, whose message is one line naming the file, the key and
+what is wrong. :mod:`acqsim.scenario` builds the :class:`~acqsim.scenario.Scenario`
+on top.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from acqsim.errors import one_line
+
+__all__ = [
+    "SCHEMA",
+    "Key",
+    "ScenarioError",
+    "apply_overrides",
+    "parse_override",
+    "toml_value_error",
+    "validate",
+]
+
+
+def _show(value: Any, limit: int = 80) -> str:
+    """A short one-line repr of a user value for an error message."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer too long to print in decimal
+        text = f"<{value.bit_length()}-bit integer>" if isinstance(value, int) else "<value>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class ScenarioError(ValueError):
+    """A scenario (file, key or override) is invalid; ``str()`` is one line."""
+
+    def __init__(self, source: str, key: str | None, message: str) -> None:
+        self.source = source
+        self.key = key
+        self.message = message
+        where = f"{source}: {key}: " if key else f"{source}: "
+        super().__init__(one_line(where + message))
+
+
+# ---------------------------------------------------------------- schema ---
+
+Check = Callable[[Any], str | None]
+
+
+# Floats are kept within these magnitudes (or 0): far beyond any physical value
+# in the keys' units, and narrow enough that the SI accessors and the products
+# of a few of them (epsilon, window_samples, N0) stay finite and non-zero.
+MAX_MAGNITUDE = 1e30
+MIN_MAGNITUDE = 1e-30
+
+
+def _positive(x: Any) -> str | None:
+    return None if x > 0 else f"must be > 0 (got {_show(x)})"
+
+
+def _nonneg(x: Any) -> str | None:
+    return None if x >= 0 else f"must be >= 0 (got {_show(x)})"
+
+
+def _fraction(x: Any) -> str | None:
+    return None if 0 < x <= 1 else f"must be in (0, 1] (got {_show(x)})"
+
+
+def _coverage(x: Any) -> str | None:
+    return None if 0 < x <= 1 else f"must be in (0, 1] (got {_show(x)})"
+
+
+def _decibel(x: Any) -> str | None:
+    return None if -100 <= x <= 100 else f"must be in [-100, 100] dB (got {_show(x)})"
+
+
+def _int_positive(x: Any) -> str | None:
+    return None if x >= 1 else f"must be >= 1 (got {_show(x)})"
+
+
+def _int_nonneg(x: Any) -> str | None:
+    return None if x >= 0 else f"must be >= 0 (got {_show(x)})"
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scenario key: its type, range check, default and meaning."""
+
+    kind: str  # "float" | "int" | "str" | "bool"
+    doc: str
+    check: Check | None = None
+    default: Any = None
+    required: bool = True
+    choices: tuple[str, ...] = ()
+
+
+def _k(kind: str, doc: str, check: Check | None = None, **kw: Any) -> Key:
+    return Key(kind, doc, check, **kw)
+
+
+SCHEMA: dict[str, dict[str, Key]] = {
+    "mission": {
+        "name": _k("str", "mission name"),
+        "mode": _k("str", "acquisition mode", choices=("scan-stare", "dual-scan")),
+    },
+    "link": {
+        "distance_km": _k("float", "link distance R", _positive),
+        "transmitter_loss": _k("float", "transmitter loss factor s_t", _fraction),
+        "receiver_loss": _k("float", "receiver loss factor s_r", _fraction),
+        "receiver_aperture_cm": _k("float", "receiver aperture diameter D_r", _positive),
+        "split_ratio": _k("float", "share of the beam split for acquisition s_s", _fraction),
+    },
+    "detector": {
+        "responsivity_A_per_W": _k("float", "photoelectric response R_r", _positive),
+        "noise_current_nA": _k("float", "noise current std sigma_n (N0 = sigma_n^2)", _positive),
+        "local_oscillator_mW": _k("float", "local oscillator power P_L", _positive),
+        "snr_threshold_dB": _k("float", "average-SNR threshold Q", _decibel),
+        "snr_window_s": _k("float", "averaging time T_stat", _positive),
+        "sample_rate_kHz": _k("float", "detector sample rate f_s", _positive),
+        "field_detection_probability": _k("float", "P_V", _fraction),
+        "snr_averaging": _k(
+            "str",
+            "sliding (trailing moving average) or block (windows from field start)",
+            default="sliding",
+            required=False,
+            choices=("sliding", "block"),
+        ),
+    },
+    "turbulence": {
+        "scale": _k("float", "Gamma-Gamma scale gamma = E[h_c]", _positive),
+        "alpha": _k("float", "large-scale effective number alpha", _positive, required=False),
+        "beta": _k("float", "small-scale effective number beta", _positive, required=False),
+        "rytov_variance": _k(
+            "float",
+            "Rytov variance (0: no scintillation)",
+            lambda x: None if 0 <= x <= 100 else f"must be in [0, 100] (got {x!r})",
+            required=False,
+        ),
+        "coherence_time_ms": _k("float", "turbulence coherence time", _positive),
+    },
+    "vibration": {
+        "std_urad": _k("float", "platform jitter std per axis sigma (0: none)", _nonneg),
+        "bandwidth_Hz": _k("float", "flat PSD bandwidth", _positive),
+        "psd_file": _k("str", "CSV frequency_Hz,psd_rad2_per_Hz", required=False),
+        "preset": _k(
+            "str", "a PSD shipped in scenarios/psd/ (NAME.csv), instead of psd_file", required=False
+        ),
+    },
+    "pointing": {
+        "initial_error_std_mrad": _k(
+            "float", "initial pointing error std kappa (isotropic)", _positive, required=False
+        ),
+        "initial_error_std_x_mrad": _k(
+            "float", "initial pointing error std along x (with _y_mrad)", _positive, required=False
+        ),
+        "initial_error_std_y_mrad": _k(
+            "float", "initial pointing error std along y (with _x_mrad)", _positive, required=False
+        ),
+        "bias_x_mrad": _k("float", "systematic pointing bias along x (default 0)", required=False),
+        "bias_y_mrad": _k("float", "systematic pointing bias along y (default 0)", required=False),
+        "redraw_each_field": _k(
+            "bool", "redraw the pointing error for every field", default=True, required=False
+        ),
+    },
+    "scan": {
+        "divergence_urad": _k("float", "beam divergence omega (= omega_limit)", _positive),
+        "spiral_pitch_urad": _k("float", "spiral pitch d", _positive),
+        "coverage_factor": _k("float", "coverage factor tau", _coverage),
+        "fou_mrad": _k("float", "field of uncertainty U", _positive),
+        "speed_urad_per_s": _k("float", "scan speed v", _positive),
+        "transmit_power_W": _k(
+            "float", "fixed transmit power (default: eq. 7)", _positive, required=False
+        ),
+    },
+    "reset": {
+        "energy_J": _k("float", "reset energy E_a", _nonneg),
+        "duration_s": _k("float", "reset duration t_a", _nonneg, default=0.0, required=False),
+    },
+    "run": {
+        "trials": _k("int", "number of trials", _int_positive),
+        "seed": _k("int", "random seed", _int_nonneg, required=False),
+    },
+}
+
+
+def _suggest(name: Any, options: list[str]) -> str:
+    near = difflib.get_close_matches(str(name)[:200], options, n=1, cutoff=0.5)
+    return f" (did you mean {near[0]!r}?)" if near else f" (valid: {', '.join(sorted(options))})"
+
+
+def _coerce(source: str, dotted: str, spec: Key, value: Any) -> Any:
+    """Check the type of ``value`` against ``spec``; ints are accepted as floats."""
+    if spec.kind == "float":
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(source, dotted, f"must be a number (got {_show(value)})")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise ScenarioError(source, dotted, f"must be finite (got {_show(value)})") from None
+        if not math.isfinite(value):
+            raise ScenarioError(source, dotted, f"must be finite (got {value!r})")
+        if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+            raise ScenarioError(
+                source,
+                dotted,
+                f"must be 0 or between {MIN_MAGNITUDE:g} and {MAX_MAGNITUDE:g} "
+                f"in magnitude (got {value!r})",
+            )
+    elif spec.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer() and math.isfinite(value):
+                value = int(value)
+            else:
+                raise ScenarioError(source, dotted, f"must be an integer (got {_show(value)})")
+    elif spec.kind == "bool":
+        if not isinstance(value, bool):
+            raise ScenarioError(source, dotted, f"must be true or false (got {_show(value)})")
+    elif spec.kind == "str":
+        if not isinstance(value, str):
+            raise ScenarioError(source, dotted, f"must be a string (got {_show(value)})")
+        if spec.choices and value not in spec.choices:
+            choices = ", ".join(map(repr, spec.choices))
+            raise ScenarioError(source, dotted, f"must be one of {choices} (got {_show(value)})")
+    if spec.check is not None:
+        problem = spec.check(value)
+        if problem:
+            raise ScenarioError(source, dotted, problem)
+    return value
+
+
+def validate(raw: Mapping[str, Any], source: str) -> dict[str, dict[str, Any]]:
+    """Validate a raw nested mapping; return a clean copy with defaults filled in."""
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(source, None, "the scenario must be a table of sections")
+    clean: dict[str, dict[str, Any]] = {}
+    for section, body in raw.items():
+        if section not in SCHEMA:
+            raise ScenarioError(
+                source, section, "unknown section" + _suggest(section, list(SCHEMA))
+            )
+        if not isinstance(body, Mapping):
+            raise ScenarioError(source, section, "must be a table ([section])")
+        for key in body:
+            if key not in SCHEMA[section]:
+                options = list(SCHEMA[section])
+                raise ScenarioError(
+                    source, f"{section}.{key}", "unknown key" + _suggest(key, options)
+                )
+    for section, keys in SCHEMA.items():
+        body = raw.get(section, {})
+        out: dict[str, Any] = {}
+        for key, spec in keys.items():
+            dotted = f"{section}.{key}"
+            if key in body:
+                out[key] = _coerce(source, dotted, spec, body[key])
+            elif spec.required:
+                raise ScenarioError(source, dotted, "missing (required)")
+            elif spec.default is not None:
+                out[key] = spec.default
+        clean[section] = out
+    _cross_checks(clean, source)
+    return clean
+
+
+def _pointing_checks(p: dict[str, Any], source: str) -> None:
+    iso = "initial_error_std_mrad" in p
+    axes = [k for k in ("initial_error_std_x_mrad", "initial_error_std_y_mrad") if k in p]
+    if iso and axes:
+        raise ScenarioError(
+            source,
+            f"pointing.{axes[0]}",
+            "give either initial_error_std_mrad or initial_error_std_x_mrad + "
+            "initial_error_std_y_mrad, not both",
+        )
+    if len(axes) == 1:
+        missing = "y" if axes[0].endswith("x_mrad") else "x"
+        raise ScenarioError(
+            source,
+            f"pointing.initial_error_std_{missing}_mrad",
+            "initial_error_std_x_mrad and initial_error_std_y_mrad go together",
+        )
+    if not iso and not axes:
+        raise ScenarioError(
+            source,
+            "pointing.initial_error_std_mrad",
+            "missing: give initial_error_std_mrad or initial_error_std_x_mrad + "
+            "initial_error_std_y_mrad",
+        )
+
+
+#: Where ``vibration.preset = "NAME"`` finds ``NAME.csv`` (the repository's scenarios/psd).
+PRESET_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "psd"
+
+
+def psd_presets() -> list[str]:
+    """Names of the PSD presets shipped in :data:`PRESET_DIR`."""
+    return sorted(p.stem for p in PRESET_DIR.glob("*.csv")) if PRESET_DIR.is_dir() else []
+
+
+def _vibration_checks(v: dict[str, Any], source: str) -> None:
+    if "preset" not in v:
+        return
+    if "psd_file" in v:
+        raise ScenarioError(source, "vibration.preset", "give either preset or psd_file, not both")
+    names = psd_presets()
+    if v["preset"] not in names:
+        raise ScenarioError(
+            source,
+            "vibration.preset",
+            f"unknown preset {_show(v['preset'])}" + _suggest(v["preset"], names or ["(none)"]),
+        )
+
+
+def _cross_checks(c: dict[str, dict[str, Any]], source: str) -> None:
+    _pointing_checks(c["pointing"], source)
+    _vibration_checks(c["vibration"], source)
+    turb = c["turbulence"]
+    has_ab = "alpha" in turb or "beta" in turb
+    if has_ab and "rytov_variance" in turb:
+        raise ScenarioError(
+            source,
+            "turbulence.rytov_variance",
+            "give either alpha + beta or rytov_variance, not both",
+        )
+    if has_ab and not ("alpha" in turb and "beta" in turb):
+        missing = "beta" if "alpha" in turb else "alpha"
+        raise ScenarioError(source, f"turbulence.{missing}", "alpha and beta go together")
+    if not has_ab and "rytov_variance" not in turb:
+        raise ScenarioError(
+            source, "turbulence.rytov_variance", "missing: give alpha + beta or rytov_variance"
+        )
+    fs = c["detector"]["sample_rate_kHz"] * 1e3
+    bw = c["vibration"]["bandwidth_Hz"]
+    if c["vibration"]["std_urad"] > 0 and bw > fs / 4:
+        # the jitter is drawn at >= 4 B and upsampled to f_s (acqsim.physics.vibration)
+        raise ScenarioError(
+            source,
+            "vibration.bandwidth_Hz",
+            f"must be at most a quarter of the detector sample rate, {fs / 4:g} Hz (got {bw:g})",
+        )
+    window_samples = c["detector"]["snr_window_s"] * fs
+    if window_samples < 1:
+        raise ScenarioError(
+            source,
+            "detector.snr_window_s",
+            f"shorter than one detector sample ({window_samples:.3g} samples)",
+        )
+
+
+# -------------------------------------------------------------- overrides ---
+
+
+def toml_value_error(exc: ValueError) -> str:
+    """The message of a ValueError that :mod:`tomllib` lets through (too many digits)."""
+    """The message for a non-TOMLDecodeError ValueError escaping tomllib."""
+    if "integer string conversion" in str(exc):
+        return "an integer has too many digits"
+    return str(exc)
+
+
+def _split_key(lhs: str, source: str, text: str) -> tuple[str, str]:
+    """``section.key`` -> (section, key), both in the schema."""
+    if lhs.count(".") != 1 or not all(lhs.split(".")):
+        raise ScenarioError(source, None, f"expected section.key=value (got {_show(text)})")
+    section, key = lhs.split(".")
+    if section not in SCHEMA:
+        raise ScenarioError(source, lhs, "unknown section" + _suggest(section, list(SCHEMA)))
+    if key not in SCHEMA[section]:
+        raise ScenarioError(source, lhs, "unknown key" + _suggest(key, list(SCHEMA[section])))
+    return section, key
+
+
+def parse_override(text: str, source: str = "--set") -> tuple[str, str, Any]:
+    """Parse ``section.key=value`` (value in TOML syntax, bare strings allowed).
+
+    For string keys the value is taken as written unless it is a quoted TOML
+    string, so ``mission.name=2024`` gives the name ``"2024"``.
+    """
+    if not isinstance(text, str):
+        raise ScenarioError(source, None, f"expected section.key=value (got {_show(text)})")
+    if "=" not in text:
+        raise ScenarioError(source, None, f"expected section.key=value (got {_show(text)})")
+    lhs, rhs = text.split("=", 1)
+    lhs = lhs.strip()
+    rhs = rhs.strip()
+    section, key = _split_key(lhs, source, text)
+    if rhs == "":
+        raise ScenarioError(source, lhs, "empty value")
+    if "\n" in rhs or "\r" in rhs:
+        raise ScenarioError(source, lhs, "the value must be on one line")
+    value: Any
+    try:
+        parsed = tomllib.loads(f"v = {rhs}")
+    except tomllib.TOMLDecodeError:
+        value = rhs  # a bare string such as dual-scan
+    except RecursionError:
+        raise ScenarioError(source, lhs, "value nested too deeply") from None
+    except ValueError as exc:  # tomllib lets int() and datetime errors through
+        raise ScenarioError(source, lhs, toml_value_error(exc)) from None
+    else:
+        value = parsed["v"]
+        if SCHEMA[section][key].kind == "str" and not isinstance(value, str):
+            value = rhs
+    return section, key, value
+
+
+def apply_overrides(
+    raw: Mapping[str, Any], overrides: Mapping[str, Any] | list[str] | None
+) -> dict[str, Any]:
+    """Return a copy of ``raw`` with overrides applied.
+
+    ``overrides`` is either a list of ``section.key=value`` strings (CLI) or a
+    mapping ``{"section.key": value}`` / ``{"section__key": value}`` (Python).
+    """
+    out: dict[str, Any] = {s: dict(v) if isinstance(v, Mapping) else v for s, v in raw.items()}
+    if not overrides:
+        return out
+    items: list[tuple[str, str, Any]] = []
+    if isinstance(overrides, list | tuple):
+        items = [parse_override(o) for o in overrides]
+    else:
+        for name, value in overrides.items():
+            if not isinstance(name, str):
+                raise ScenarioError("override", None, f"expected a key name (got {_show(name)})")
+            dotted = name.replace("__", ".")
+            section, key = _split_key(dotted.strip(), "override", name)
+            items.append((section, key, value))
+    for section, key, value in items:
+        body = out.setdefault(section, {})
+        if not isinstance(body, dict):
+            raise ScenarioError("override", section, "must be a table ([section])")
+        body[key] = value
+        turb_alt = {"alpha": "rytov_variance", "beta": "rytov_variance"}
+        if section == "turbulence" and key == "rytov_variance":
+            body.pop("alpha", None)
+            body.pop("beta", None)
+        elif section == "turbulence" and key in turb_alt:
+            body.pop("rytov_variance", None)
+        elif section == "vibration" and key in ("preset", "psd_file"):
+            body.pop("psd_file" if key == "preset" else "preset", None)
+        elif section == "pointing" and key == "initial_error_std_mrad":
+            body.pop("initial_error_std_x_mrad", None)
+            body.pop("initial_error_std_y_mrad", None)
+        elif section == "pointing" and key in (
+            "initial_error_std_x_mrad",
+            "initial_error_std_y_mrad",
+        ):
+            body.pop("initial_error_std_mrad", None)
+    return out
