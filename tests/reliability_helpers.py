@@ -18,7 +18,7 @@ import pandas as pd
 
 from acqsim.io.eventlog import read_events
 from acqsim.scenario import Scenario, load_scenario
-from conftest import MEDIUM
+from paths import MEDIUM
 
 # a fast scenario: about 0.1 s a trial, one or two fields
 FAST_SET = ("pointing.initial_error_std_mrad=0.25", "scan.fou_mrad=0.3")

@@ -25,7 +25,7 @@ from acqsim.runner.run import LEGACY_MANIFEST, MANIFEST, run
 from acqsim.runner.shards import shard_name
 from acqsim.scenario import Scenario, load_scenario
 from acqsim.theory import model_point
-from conftest import ROOT
+from paths import ROOT
 from reliability_helpers import fast_scenario
 
 P_T = 0.005  # logged transmit power, deliberately not eq. (7)'s 4.47 mW

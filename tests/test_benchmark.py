@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from conftest import ROOT
+from paths import ROOT
 
 SCRIPT = ROOT / "benchmarks" / "throughput.py"
 MODES = ("scan-stare", "dual-scan")

@@ -32,7 +32,7 @@ from acqsim.engine.mission import simulate_trial
 from acqsim.io.events import EventRecorder
 from acqsim.scenario import Scenario, design_transmit_power, load_scenario, scenario_from_dict
 from acqsim.theory import model_point
-from conftest import MEDIUM
+from paths import MEDIUM
 
 SHARP = {
     "vibration.std_urad": 0.0,

@@ -37,9 +37,8 @@ from acqsim.io.eventlog import read_events
 from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
 from acqsim.theory import model_point
+from paths import MEDIUM
 
-ROOT = Path(__file__).resolve().parents[1]
-MEDIUM = ROOT / "scenarios" / "geo_ground_medium.toml"
 SHARP = {
     "vibration.std_urad": 0.0,
     "turbulence.rytov_variance": 0.0,

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -40,9 +39,8 @@ from acqsim.analysis.design.space import Candidate, analytic_start, batch_seed, 
 from acqsim.analysis.statistics import mean_interval
 from acqsim.runner.run import run
 from acqsim.scenario import Scenario, load_scenario
+from paths import MEDIUM
 
-ROOT = Path(__file__).resolve().parents[1]
-MEDIUM = ROOT / "scenarios" / "geo_ground_medium.toml"
 SHARP = {
     "vibration.std_urad": 0.0,
     "turbulence.rytov_variance": 0.0,

@@ -16,7 +16,7 @@ from acqsim.engine.mission import simulate_trial
 from acqsim.io.events import EventRecorder
 from acqsim.scan import spiral
 from acqsim.scenario import Scenario, link_budget, load_scenario
-from conftest import MEDIUM, WEAK
+from paths import MEDIUM, WEAK
 
 # A small mission (field of ~18 s, 1.8e5 samples) that `full` sampling can afford:
 # Table 1 ten times faster: epsilon = v T_stat / (tau d) = 100 * 0.1 / 15 = 0.67,

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
 from acqsim.scenario.schema import SCHEMA, ScenarioError, apply_overrides, parse_override
-from conftest import MEDIUM
+from paths import MEDIUM
 
 MEDIUM_RAW: dict[str, Any] = tomllib.loads(MEDIUM.read_text(encoding="utf-8"))
 

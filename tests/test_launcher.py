@@ -13,7 +13,7 @@ from acqsim.io.eventlog import read_events
 from acqsim.launcher import wants_pool
 from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
-from conftest import ROOT
+from paths import ROOT
 
 TABLE1 = ROOT / "scenarios" / "geo_ground_medium.toml"
 FAST = [

@@ -25,7 +25,7 @@ from acqsim.cli import main
 from acqsim.io.eventlog import read_events
 from acqsim.runner.run import RunResult, run
 from acqsim.scenario import Scenario, load_scenario
-from conftest import ROOT
+from paths import ROOT
 
 TABLE1 = ROOT / "scenarios" / "geo_ground_medium.toml"
 FAST = {

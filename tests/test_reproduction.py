@@ -11,7 +11,7 @@ import matplotlib.image as mpimg
 import pandas as pd
 import pytest
 
-from conftest import ROOT
+from paths import ROOT
 
 pytestmark = pytest.mark.reproduction
 

@@ -20,7 +20,7 @@ from acqsim.cli import main
 from acqsim.physics.turbulence import gamma_gamma_from_rytov
 from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
 from acqsim.scenario.schema import SCHEMA, ScenarioError, apply_overrides, parse_override
-from conftest import MEDIUM, WEAK
+from paths import MEDIUM, WEAK
 
 MEDIUM_TEXT = MEDIUM.read_text(encoding="utf-8")
 

@@ -27,7 +27,7 @@ from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import TrialResult, simulate_trial
 from acqsim.scenario import Scenario, load_scenario
 from acqsim.theory import model_point
-from conftest import MEDIUM, WEAK
+from paths import MEDIUM, WEAK
 
 SHARP = {
     "vibration.std_urad": 0.0,

@@ -412,7 +412,7 @@ def test_no_jitter_with_scintillation_configures() -> None:
     from acqsim.engine.config import EngineConfig
     from acqsim.scenario import load_scenario
     from acqsim.skip.intervals import interval_pair_correlations
-    from conftest import MEDIUM
+    from paths import MEDIUM
 
     assert interval_pair_correlations(np.zeros(32 * 25), 32, 25, 100) == ()
     sc = load_scenario(MEDIUM, overrides={"vibration.std_urad": 0.0})

@@ -16,7 +16,7 @@ from acqsim.cli import main
 from acqsim.errors import InputError
 from acqsim.scenario import load_scenario
 from acqsim.theory import model_point
-from conftest import ROOT
+from paths import ROOT
 from reliability_helpers import fast_scenario
 
 SCENARIO = str(ROOT / "scenarios" / "geo_ground_medium.toml")

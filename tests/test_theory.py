@@ -14,7 +14,7 @@ from scipy import integrate
 
 from acqsim import theory
 from acqsim.scenario import link_budget, load_scenario
-from conftest import MEDIUM, WEAK
+from paths import MEDIUM, WEAK
 
 # ---------------------------------------------------------------- helpers ---
 

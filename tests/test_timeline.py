@@ -13,7 +13,7 @@ from acqsim.cli import main
 from acqsim.errors import InputError
 from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
-from conftest import ROOT
+from paths import ROOT
 from reliability_helpers import fast_scenario
 
 TINY = {"scan.fou_mrad": 0.3, "pointing.initial_error_std_mrad": 0.25}

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 import acqsim
-from conftest import ROOT
+from paths import ROOT
 
 DATA = Path(__file__).parent / "data" / "trials_450e9d5.csv"
 REFERENCE = pd.read_csv(DATA)
