@@ -298,7 +298,7 @@ def _pointing_checks(p: dict[str, Any], source: str) -> None:
 
 
 #: Where ``vibration.preset = "NAME"`` finds ``NAME.csv`` (the repository's scenarios/psd).
-PRESET_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "psd"
+PRESET_DIR = Path(__file__).resolve().parents[3] / "scenarios" / "psd"
 
 
 def psd_presets() -> list[str]:
