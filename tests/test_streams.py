@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from acqsim.streams import BlockStream, stream_key
+from acqsim.streams import BlockStream, Terminal, stream_key
 
 KEY = stream_key(2024, 1, 2, 0, 3)
 LO, HI = -3000, 5000  # the reference draw spans negative and positive blocks
@@ -121,3 +121,10 @@ def test_bad_arguments() -> None:
         BlockStream(KEY, 0)
     with pytest.raises(ValueError, match="key"):
         BlockStream(np.zeros(3, dtype=np.uint64))
+
+
+def test_terminal_partner() -> None:
+    assert Terminal.ONE.partner() is Terminal.TWO
+    assert Terminal.TWO.partner() is Terminal.ONE
+    assert [int(t) for t in Terminal] == [1, 2]
+    assert Terminal(1) == 1 and Terminal(2).partner() == 1

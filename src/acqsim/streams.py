@@ -41,15 +41,34 @@ keeps the last block drawn); give each thread its own.
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BlockStream", "fov_draw", "stream_key"]
+__all__ = ["BlockStream", "Terminal", "fov_draw", "stream_key"]
 
 _NORMAL = 0
 _GAMMA = 1
 _MAX_BLOCK = 2**32
 _WORD = 2**64
+
+
+class Terminal(IntEnum):
+    """One of the two terminals of the pair (1 or 2, as written in the event log).
+
+    Terminal 1 scans; terminal 2 stares, or scans too in dual-scan. A *link*
+    is the direction in which one terminal's beam is detected by the other;
+    the engine names a link by its scanning terminal, so link ``k`` is
+    terminal ``k``'s beam seen by ``Terminal(k).partner()``'s detector.
+    """
+
+    ONE = 1
+    TWO = 2
+
+    def partner(self) -> Terminal:
+        """The other terminal of the pair."""
+        return Terminal.TWO if self is Terminal.ONE else Terminal.ONE
 
 
 def stream_key(seed: int, *path: int) -> NDArray[np.uint64]:
@@ -61,7 +80,8 @@ def stream_key(seed: int, *path: int) -> NDArray[np.uint64]:
         Master seed of the run (non-negative).
     *path : int
         Non-negative integers naming the stream; the engine uses
-        ``(trial, field, terminal, kind)``.
+        ``(trial, field, link, kind)``, the link named by its scanning
+        :class:`Terminal`.
 
     Returns
     -------
@@ -86,7 +106,8 @@ def fov_draw(seed: int, trial: int, field: int, link: int, p_v: float) -> bool:
     """Whether the line of sight is in the detector's field of view (Bernoulli ``p_v``).
 
     Keyed by ``SeedSequence(seed, spawn_key=(trial, field, link, 1))``; the
-    engine's draw for link ``link`` in field ``field``.
+    engine's draw for link ``link`` (named by its scanning :class:`Terminal`)
+    in field ``field``.
     """
     key = (int(trial), int(field), int(link), 1)
     rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))

@@ -16,6 +16,7 @@ from acqsim.scenario import Scenario, design_transmit_power, link_budget
 from acqsim.skip.intervals import interval_pair_correlations
 from acqsim.skip.moments import jitter_splits
 from acqsim.skip.radius import SkipRadius, skip_radius
+from acqsim.streams import Terminal
 
 __all__ = ["SAMPLING_MODES", "EngineConfig"]
 
@@ -228,9 +229,13 @@ class EngineConfig:
         return self.scenario.redraw_each_field
 
     @property
-    def links(self) -> tuple[int, ...]:
-        """Scanning terminals: (1,) in scan-stare, (1, 2) in dual-scan."""
-        return (1,) if self.mode == "scan-stare" else (1, 2)
+    def links(self) -> tuple[Terminal, ...]:
+        """The links, each named by its scanning terminal: (1,) in scan-stare, (1, 2) in dual-scan.
+
+        Link ``k``'s beam is detected by ``k.partner()``; the tuple is also the
+        set of terminals that transmit and pay for resets.
+        """
+        return (Terminal.ONE,) if self.mode == "scan-stare" else (Terminal.ONE, Terminal.TWO)
 
     def parameters(self) -> dict[str, Any]:
         """Derived model parameters for the log metadata (SI)."""

@@ -13,7 +13,7 @@ from acqsim.engine import kernel
 from acqsim.engine.config import EngineConfig
 from acqsim.physics.pointing import pointing_draw
 from acqsim.scan import passes, spiral
-from acqsim.streams import BlockStream, fov_draw, stream_key
+from acqsim.streams import BlockStream, Terminal, fov_draw, stream_key
 
 
 class LinkRecorder(Protocol):
@@ -52,12 +52,29 @@ class StretchResult:
 
 
 class LinkField:
-    """One link (scanning terminal -> partner's detector) during one field."""
+    """One link during one field: the scanning terminal's beam at its partner's detector.
+
+    Parameters
+    ----------
+    cfg : EngineConfig
+        The trial's configuration.
+    trial, fld : int
+        Trial and field indices.
+    link : Terminal or int
+        The link, named by its scanning terminal (1 or 2).
+
+    Attributes
+    ----------
+    link : Terminal
+        The scanning terminal (the link's name in the log's ``link`` column).
+    detector_terminal : Terminal
+        Its partner, whose detector sees the beam (the rows' ``terminal``).
+    """
 
     def __init__(self, cfg: EngineConfig, trial: int, fld: int, link: int) -> None:
         self.cfg = cfg
-        self.link = link
-        self.detector_terminal = 3 - link
+        self.link = Terminal(link)
+        self.detector_terminal = self.link.partner()
         point_field = fld if cfg.redraw else 0
         rho, theta = pointing_draw(cfg.seed, trial, point_field, link, *cfg.scenario.pointing_error)
         if cfg.force_rho is not None and cfg.force_theta is not None:

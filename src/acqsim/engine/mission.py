@@ -11,6 +11,7 @@ import simpy
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.link import LinkField
 from acqsim.io.events import COLUMNS, EVENTS, EventRecorder
+from acqsim.streams import Terminal
 
 __all__ = ["Recorder", "TrialResult", "simulate_trial"]
 
@@ -24,7 +25,7 @@ class TrialResult:
     time_s: float
     fields: int
     resets: int
-    winner: int  # detecting terminal that acquired (0: not acquired)
+    winner: int  # detecting terminal that acquired (1 or 2; 0: not acquired)
     samples: int
     fov_fields: int  # link-fields with the receiver inside the FOU
     fov_snr_ok: int  # of which the SNR test passed
@@ -44,7 +45,8 @@ class Recorder:
     """Energy bookkeeping and event rows of one trial.
 
     It owns the energy account: :meth:`start_field` opens a transmitting span
-    of the scanning terminals, :meth:`end_field` closes it (P_t times its
+    of the scanning terminals (``cfg.links``: a link is named by its scanning
+    terminal), :meth:`end_field` closes it (P_t times its
     duration each), :meth:`reset` adds E_a per scanning terminal. A row's
     ``power_W`` is P_t while its terminal transmits and 0 otherwise; its
     columns are checked against the event-log schema
@@ -60,7 +62,7 @@ class Recorder:
         self.transmitting = False
         self.scanning = cfg.links
         # energy of each terminal at the start of the current transmitting span
-        self._base = {1: 0.0, 2: 0.0}
+        self._base: dict[int, float] = {k: 0.0 for k in Terminal}
 
     def start_field(self, fld: int, t: float) -> None:
         """Field ``fld`` starts at ``t`` (s): the scanning terminals transmit."""
@@ -89,7 +91,7 @@ class Recorder:
 
     def total_energy(self, t: float) -> float:
         """Energy of the trial at time ``t`` (J), both terminals."""
-        return sum(self.terminal_energy(k, t) for k in (1, 2))
+        return sum(self.terminal_energy(k, t) for k in Terminal)
 
     def terminal_energies(self) -> tuple[float, ...]:
         """Booked energy of each scanning terminal (J), outside a field."""
@@ -116,7 +118,7 @@ class Recorder:
         self.out.emit(
             trial=self.trial,
             mode=self.cfg.mode,
-            terminal=terminal,
+            terminal=int(terminal),
             field=self.field,
             event=event,
             t_s=t,
@@ -128,7 +130,7 @@ class Recorder:
 
     def emit_link(self, lf: LinkField, event: str, *, t: float, **facts: Any) -> None:
         """A row of ``lf``'s detector at field time ``t`` (s)."""
-        self.emit(lf.detector_terminal, event, self.t0 + t, link=lf.link, **facts)
+        self.emit(lf.detector_terminal, event, self.t0 + t, link=int(lf.link), **facts)
 
 
 def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: simpy.Event) -> Any:
@@ -178,7 +180,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
                 lf.link,
                 "field_start",
                 env.now,
-                link=lf.link,
+                link=int(lf.link),
                 rho_rad=lf.rho,
                 theta_rad=lf.theta,
                 in_fov=lf.in_fov,
@@ -211,14 +213,14 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
                 lf.link,
                 "field_end",
                 t_end,
-                link=lf.link,
+                link=int(lf.link),
                 rho_rad=lf.rho,
                 in_fov=lf.in_fov,
                 snr_ok=lf.snr_ok,
                 samples=lf.samples,
             )
         if winner is not None:
-            rec.emit(winner.detector_terminal, "acquired", t_end, link=winner.link)
+            rec.emit(winner.detector_terminal, "acquired", t_end, link=int(winner.link))
         hopeless = not cfg.redraw and all(not lf.pieces for lf in links)
         # a persistent pointing error outside every stretch is never found
         if winner is not None or hopeless or fld + 1 >= cfg.max_fields:
@@ -229,7 +231,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
                 time_s=t_end,
                 fields=fld + 1,
                 resets=fld,
-                winner=0 if winner is None else winner.detector_terminal,
+                winner=0 if winner is None else int(winner.detector_terminal),
                 samples=samples,
                 fov_fields=fov_fields,
                 fov_snr_ok=fov_ok,

@@ -116,7 +116,8 @@ def pointing_draw(
     ----------
     seed, trial, field, link : int
         Master seed, trial index, field index (0 for every field when the
-        pointing error persists) and link (scanning terminal, 1 or 2).
+        pointing error persists) and link (named by its scanning terminal,
+        1 or 2: :class:`acqsim.streams.Terminal`).
     std_x, std_y : float
         Per-axis standard deviations (rad); ``std_y`` defaults to ``std_x``
         (isotropic: Rayleigh of scale ``std_x``, eq. 8).
