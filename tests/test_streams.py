@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from acqsim.streams import BlockStream, Terminal, stream_key
+from acqsim.streams import BlockStream, StreamKind, Terminal, field_stream, stream_key, stream_seed
 
 KEY = stream_key(2024, 1, 2, 0, 3)
 LO, HI = -3000, 5000  # the reference draw spans negative and positive blocks
@@ -128,3 +128,23 @@ def test_terminal_partner() -> None:
     assert Terminal.TWO.partner() is Terminal.ONE
     assert [int(t) for t in Terminal] == [1, 2]
     assert Terminal(1) == 1 and Terminal(2).partner() == 1
+
+
+def test_stream_kinds_keep_the_historic_keys() -> None:
+    # block streams: SeedSequence([seed, trial, field, link, number]); draws: spawn_key
+    for kind, number in (
+        (StreamKind.VIBRATION_X, 0),
+        (StreamKind.VIBRATION_Y, 1),
+        (StreamKind.TURBULENCE, 2),
+    ):
+        np.testing.assert_array_equal(
+            field_stream(9, 3, 4, Terminal.TWO, kind).key, stream_key(9, 3, 4, 2, number)
+        )
+    for kind, number in ((StreamKind.POINTING, 0), (StreamKind.FIELD_OF_VIEW, 1)):
+        seq = stream_seed(9, 3, 4, 1, kind)
+        ref = np.random.SeedSequence(9, spawn_key=(3, 4, 1, number))
+        assert seq.generate_state(4).tolist() == ref.generate_state(4).tolist()
+    with pytest.raises(ValueError, match="single draw"):
+        field_stream(9, 3, 4, 1, StreamKind.POINTING)
+    with pytest.raises(ValueError):
+        stream_seed(9, -1, 4, 1, StreamKind.TURBULENCE)

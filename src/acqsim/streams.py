@@ -37,16 +37,50 @@ with the default block size of 1024 the positioning is ~0.2 % of a block.
 
 A :class:`BlockStream` is not thread-safe (it reuses one bit generator and
 keeps the last block drawn); give each thread its own.
+
+Keys: the registry of the engine's random quantities
+-----------------------------------------------------
+Every random quantity of a trial belongs to one link in one field and is named
+by ``(trial, field, link, kind)``, the link by its scanning :class:`Terminal`
+(1 or 2) and the kind by :class:`StreamKind`, the one registry of kinds. The
+one derivation is :func:`stream_seed`; a kind says which of two forms it
+takes (both fixed: they are the keys the stored results were drawn with):
+
+=================  ======  =========================================================
+kind               number  seed sequence (``path = (trial, field, link, number)``)
+=================  ======  =========================================================
+``POINTING``       0       ``SeedSequence(seed, spawn_key=path)``: one draw of
+                           :func:`acqsim.physics.pointing.pointing_draw`
+``FIELD_OF_VIEW``  1       ``SeedSequence(seed, spawn_key=path)``: :func:`fov_draw`
+``VIBRATION_X``    0       ``SeedSequence([seed, *path])``: the x jitter's
+                           :class:`BlockStream` (:func:`field_stream`)
+``VIBRATION_Y``    1       ``SeedSequence([seed, *path])``: the y jitter's stream
+``TURBULENCE``     2       ``SeedSequence([seed, *path])``: the turbulence stream
+                           (X on its lane 0, Y on lane 1)
+=================  ======  =========================================================
+
+The single draws (``spawn_key``) and the streams (entropy list, Philox key
+``generate_state(2, uint64)``) hash differently, so equal numbers of the two
+forms never share a seed. :func:`stream_key` is the streams' form for any
+path (tests, benchmarks).
 """
 
 from __future__ import annotations
 
-from enum import IntEnum
+from enum import Enum, IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BlockStream", "Terminal", "fov_draw", "stream_key"]
+__all__ = [
+    "BlockStream",
+    "StreamKind",
+    "Terminal",
+    "field_stream",
+    "fov_draw",
+    "stream_key",
+    "stream_seed",
+]
 
 _NORMAL = 0
 _GAMMA = 1
@@ -71,6 +105,82 @@ class Terminal(IntEnum):
         return Terminal.TWO if self is Terminal.ONE else Terminal.ONE
 
 
+class StreamKind(Enum):
+    """The kinds of random quantity of one link in one field (module notes: "Keys").
+
+    A member's value is ``(number, block)``: the kind's number in the key path
+    and whether it is a :class:`BlockStream` (``True``) or a single draw.
+    """
+
+    POINTING = (0, False)
+    FIELD_OF_VIEW = (1, False)
+    VIBRATION_X = (0, True)
+    VIBRATION_Y = (1, True)
+    TURBULENCE = (2, True)
+
+    @property
+    def number(self) -> int:
+        """The kind's number, the last word of the key path."""
+        return int(self.value[0])
+
+    @property
+    def block(self) -> bool:
+        """True for a block stream, False for a single draw."""
+        return bool(self.value[1])
+
+
+def _check_words(words: tuple[int, ...]) -> None:
+    if any(int(w) < 0 for w in words):
+        raise ValueError(f"stream_key: seed and path must be non-negative, got {words}")
+
+
+def stream_seed(
+    seed: int, trial: int, field: int, link: int, kind: StreamKind
+) -> np.random.SeedSequence:
+    """The seed sequence of one random quantity of a trial (module notes: "Keys").
+
+    Parameters
+    ----------
+    seed : int
+        Master seed of the run (non-negative).
+    trial, field : int
+        Trial and field indices (non-negative).
+    link : int
+        The link, named by its scanning :class:`Terminal` (1 or 2).
+    kind : StreamKind
+        Which quantity.
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        ``SeedSequence([seed, *path])`` for a block stream,
+        ``SeedSequence(seed, spawn_key=path)`` for a single draw, with
+        ``path = (trial, field, link, kind.number)``.
+    """
+    path = (int(trial), int(field), int(link), kind.number)
+    _check_words((seed, *path))
+    if kind.block:
+        return np.random.SeedSequence([int(seed), *path])
+    return np.random.SeedSequence(int(seed), spawn_key=path)
+
+
+def _philox_key(seq: np.random.SeedSequence) -> NDArray[np.uint64]:
+    return np.asarray(seq.generate_state(2, np.uint64), dtype=np.uint64)
+
+
+def field_stream(seed: int, trial: int, field: int, link: int, kind: StreamKind) -> BlockStream:
+    """The :class:`BlockStream` of a block kind of one link in one field (default block size).
+
+    Raises
+    ------
+    ValueError
+        If ``kind`` is a single draw, not a stream.
+    """
+    if not kind.block:
+        raise ValueError(f"field_stream: {kind.name} is a single draw, not a stream")
+    return BlockStream(_philox_key(stream_seed(seed, trial, field, link, kind)))
+
+
 def stream_key(seed: int, *path: int) -> NDArray[np.uint64]:
     """Philox key of the stream at ``path`` under a master ``seed``.
 
@@ -79,9 +189,8 @@ def stream_key(seed: int, *path: int) -> NDArray[np.uint64]:
     seed : int
         Master seed of the run (non-negative).
     *path : int
-        Non-negative integers naming the stream; the engine uses
-        ``(trial, field, link, kind)``, the link named by its scanning
-        :class:`Terminal`.
+        Non-negative integers naming the stream; the engine's streams are
+        ``(trial, field, link, kind.number)`` (:func:`field_stream`).
 
     Returns
     -------
@@ -96,21 +205,20 @@ def stream_key(seed: int, *path: int) -> NDArray[np.uint64]:
         If ``seed`` or an element of ``path`` is negative.
     """
     words = (seed, *path)
-    if any(int(w) < 0 for w in words):
-        raise ValueError(f"stream_key: seed and path must be non-negative, got {words}")
-    state = np.random.SeedSequence([int(w) for w in words]).generate_state(2, np.uint64)
-    return np.asarray(state, dtype=np.uint64)
+    _check_words(words)
+    return _philox_key(np.random.SeedSequence([int(w) for w in words]))
 
 
 def fov_draw(seed: int, trial: int, field: int, link: int, p_v: float) -> bool:
     """Whether the line of sight is in the detector's field of view (Bernoulli ``p_v``).
 
-    Keyed by ``SeedSequence(seed, spawn_key=(trial, field, link, 1))``; the
-    engine's draw for link ``link`` (named by its scanning :class:`Terminal`)
-    in field ``field``.
+    Keyed by :func:`stream_seed` with :attr:`StreamKind.FIELD_OF_VIEW`
+    (``SeedSequence(seed, spawn_key=(trial, field, link, 1))``); the engine's
+    draw for link ``link`` (named by its scanning :class:`Terminal`) in field
+    ``field``.
     """
-    key = (int(trial), int(field), int(link), 1)
-    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))
+    seq = stream_seed(seed, trial, field, link, StreamKind.FIELD_OF_VIEW)
+    rng = np.random.default_rng(seq)
     return bool(rng.random() < p_v)
 
 

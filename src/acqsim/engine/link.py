@@ -13,7 +13,7 @@ from acqsim.engine import kernel
 from acqsim.engine.config import EngineConfig
 from acqsim.physics.pointing import pointing_draw
 from acqsim.scan import passes, spiral
-from acqsim.streams import BlockStream, Terminal, fov_draw, stream_key
+from acqsim.streams import BlockStream, StreamKind, Terminal, field_stream, fov_draw
 
 
 class LinkRecorder(Protocol):
@@ -27,8 +27,6 @@ __all__ = ["PIECE", "LinkField", "LinkRecorder", "StretchResult"]
 
 # window ends evaluated per piece of a stretch (bounds memory; full mode uses it too)
 PIECE = 1 << 18
-
-_KIND_VIB_X, _KIND_VIB_Y, _KIND_TURB = 0, 1, 2
 
 
 @dataclass
@@ -82,9 +80,9 @@ class LinkField:
         self.rho, self.theta = rho, theta
         self.in_fov = fov_draw(cfg.seed, trial, fld, link, cfg.p_v)
         self.rx, self.ry = rho * math.cos(theta), rho * math.sin(theta)
-        self.sx = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_VIB_X))
-        self.sy = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_VIB_Y))
-        self.st = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_TURB))
+        self.sx = field_stream(cfg.seed, trial, fld, link, StreamKind.VIBRATION_X)
+        self.sy = field_stream(cfg.seed, trial, fld, link, StreamKind.VIBRATION_Y)
+        self.st = field_stream(cfg.seed, trial, fld, link, StreamKind.TURBULENCE)
         self._st_y: BlockStream | None = None  # lane of the Y factor, made on first use
         radius = max(cfg.skip.radius, 1e-12)
         self.passes = passes.find_passes(rho, theta, cfg.pitch, cfg.speed, cfg.fou, radius)

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import integrate, special
 
+from acqsim.streams import StreamKind, stream_seed
+
 __all__ = ["OffsetLaw", "draw_offset", "fou_moments", "offset_cdf", "pointing_draw"]
 
 
@@ -108,7 +110,8 @@ def pointing_draw(
     """The pointing error of one link in one field: (rho, theta) (rad).
 
     :func:`draw_offset` from a generator keyed by
-    ``SeedSequence(seed, spawn_key=(trial, field, link, 0))``. The engine draws
+    :func:`acqsim.streams.stream_seed` with :attr:`acqsim.streams.StreamKind.POINTING`
+    (``SeedSequence(seed, spawn_key=(trial, field, link, 0))``). The engine draws
     every field's pointing error through this function, so an analysis can
     regenerate the draw of any field, reached by the trial or not.
 
@@ -129,8 +132,7 @@ def pointing_draw(
     tuple of float
         ``(rho, theta)``: radial offset (rad) and polar angle in ``[0, 2 pi)``.
     """
-    key = (int(trial), int(field), int(link), 0)
-    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))
+    rng = np.random.default_rng(stream_seed(seed, trial, field, link, StreamKind.POINTING))
     sy = std_x if std_y is None else std_y
     return draw_offset(rng, std_x, sy, bias_x, bias_y)
 
