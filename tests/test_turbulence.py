@@ -116,3 +116,15 @@ def test_interval_length_and_validation() -> None:
     for bad in [(0.0, 4.0, 2.0, 0.01), (1.0, -4.0, 2.0, 0.01), (1.0, 4.0, 2.0, 0.0)]:
         with pytest.raises(ValueError):
             TurbulenceModel(*bad)
+
+
+def test_interval_values_with_a_kept_y_lane_is_bitwise_the_same() -> None:
+    model = TurbulenceModel(0.5, 4.39, 2.56, coherence_time_s=0.01, sample_rate_Hz=10_000.0)
+    stream = BlockStream(stream_key(3, 1, 4))
+    ref = model.interval_values(stream, 0, 5000)
+    y_lane = stream.on_lane(stream.lane + 1)
+    parts = [
+        model.interval_values(stream, a, a + 700, y_stream=y_lane) for a in range(0, 4900, 700)
+    ]
+    parts.append(model.interval_values(stream, 4900, 5000, y_stream=y_lane))
+    assert np.array_equal(np.concatenate(parts), ref)

@@ -222,18 +222,14 @@ class LinkField:
         )
 
     def _interval_values(self, j0: int, j1: int) -> NDArray[np.float64]:
-        """h_c of coherence intervals j0..j1-1, as :meth:`TurbulenceModel.interval_values`.
+        """h_c of coherence intervals j0..j1-1 (:meth:`TurbulenceModel.interval_values`).
 
-        The same numbers by the same arithmetic (X from the stream's lane, Y
-        from the next lane), but the Y lane's stream is kept between chunks, so
-        its last block is not drawn again for every chunk.
+        The Y lane's stream is kept between chunks, so its last block is not
+        drawn again for every chunk.
         """
-        turb = self.cfg.turbulence
         if self._st_y is None:
             self._st_y = self.st.on_lane(self.st.lane + 1)
-        x = self.st.gammas(turb.alpha, j0, j1)
-        y = self._st_y.gammas(turb.beta, j0, j1)
-        return (turb.scale / (turb.alpha * turb.beta)) * (x * y)
+        return self.cfg.turbulence.interval_values(self.st, j0, j1, y_stream=self._st_y)
 
     def evaluate_reference(self, e0: int, e1: int) -> StretchResult:
         """The NumPy reference of :meth:`evaluate`: every sample and window of the piece."""

@@ -240,8 +240,13 @@ class TurbulenceModel:
             f" coherence_time_s={self.coherence_time_s!r}, sample_rate_Hz={self.sample_rate_Hz!r})"
         )
 
-    def interval_values(self, stream: BlockStream, j0: int, j1: int) -> NDArray[np.float64]:
-        """``h_c`` of intervals ``j0 .. j1-1`` (-).
+    def interval_values(
+        self, stream: BlockStream, j0: int, j1: int, y_stream: BlockStream | None = None
+    ) -> NDArray[np.float64]:
+        """``h_c`` of intervals ``j0 .. j1-1`` (-): ``(γ / (α β)) (α X_j) (β Y_j)``.
+
+        The one place the interval values are computed: the engine's compiled
+        path calls it too, so both paths give the same numbers bitwise.
 
         Parameters
         ----------
@@ -250,13 +255,19 @@ class TurbulenceModel:
             from lane ``k + 1`` of the same key.
         j0, j1 : int
             Interval indices, ``j0 <= j1``.
+        y_stream : BlockStream, optional
+            ``stream.on_lane(stream.lane + 1)``, given by a caller that keeps it
+            between calls (its last block is then not drawn again); made here
+            if omitted.
         """
         if j1 < j0:
             raise ValueError(f"TurbulenceModel.interval_values: j1 ({j1}) < j0 ({j0})")
         if not self.scintillating:
             return np.full(j1 - j0, self.scale)
+        if y_stream is None:
+            y_stream = stream.on_lane(stream.lane + 1)
         x = stream.gammas(self.alpha, j0, j1)
-        y = stream.on_lane(stream.lane + 1).gammas(self.beta, j0, j1)
+        y = y_stream.gammas(self.beta, j0, j1)
         return (self.scale / (self.alpha * self.beta)) * (x * y)
 
     def window(self, stream: BlockStream, n0: int, n1: int) -> NDArray[np.float64]:
