@@ -28,7 +28,7 @@ from acqsim.engine.config import EngineConfig
 from acqsim.physics.turbulence import TurbulenceModel, gamma_gamma_from_rytov
 from acqsim.physics.vibration import VibrationModel
 from acqsim.scenario import load_scenario
-from acqsim.skip.bounds import TurbulenceLaw
+from acqsim.skip.bounds import CoverWindow, TurbulenceLaw
 from acqsim.skip.intervals import (
     LEVELS,
     PAIR_EDGES,
@@ -38,7 +38,7 @@ from acqsim.skip.intervals import (
     sum_log_moments,
 )
 from acqsim.skip.moments import class_moment_bound, jitter_splits
-from acqsim.skip.radius import skip_radius
+from acqsim.skip.radius import SkipBoundInputs, skip_radius
 from acqsim.streams import BlockStream, stream_key
 
 FS = 10_000.0
@@ -230,14 +230,17 @@ def _interval_bound(theta: float, pairs: bool = True) -> IntervalBound:
     vib, turb = _interval_models()
     nc = turb.interval_samples
     pc = interval_pair_correlations(vib.taps, vib.taps_per_phase, vib.upsample, nc)
-    return IntervalBound(
-        pair_correlations=pc if pairs else (),
+    window = CoverWindow(
         kp=1.0,
         omega=OMEGA,
         sigma=SIGMA,
         m_len=IV_WINDOW,
         theta=theta,
         turb=TurbulenceLaw(ALPHA, BETA, turb.interval_samples),
+    )
+    return IntervalBound(
+        window,
+        pair_correlations=pc if pairs else (),
         jitter_gain=vib.operator_norm(),
         jitter_memory=vib.taps_per_phase * vib.upsample,
     )
@@ -390,15 +393,17 @@ def test_interval_bound_decreases_with_distance() -> None:
 def test_noiseless_radius_is_the_deterministic_envelope() -> None:
     """Without jitter or scintillation the radius is exact: omega sqrt(ln(K/Q)/2)."""
     r = skip_radius(
-        peak_snr=40.0,
-        snr_threshold=10.0,
-        omega=OMEGA,
-        sigma=0.0,
-        scintillation=False,
-        window_samples=100,
-        sample_rate_Hz=FS,
-        gap_duration_s=10.0,
-        averaging="sliding",
+        SkipBoundInputs(
+            peak_snr=40.0,
+            snr_threshold=10.0,
+            omega=OMEGA,
+            sigma=0.0,
+            scintillation=False,
+            window_samples=100,
+            sample_rate_Hz=FS,
+            gap_duration_s=10.0,
+            averaging="sliding",
+        )
     )
     assert r.exact and r.miss_per_stretch == 0.0
     exact = OMEGA * math.sqrt(math.log(4.0) / 2.0)

@@ -15,7 +15,7 @@ from acqsim.scan import spiral
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
 from acqsim.skip.intervals import interval_pair_correlations
 from acqsim.skip.moments import jitter_splits
-from acqsim.skip.radius import SkipRadius, skip_radius
+from acqsim.skip.radius import SkipBoundInputs, SkipRadius, skip_radius
 from acqsim.streams import Terminal
 
 __all__ = ["SAMPLING_MODES", "EngineConfig"]
@@ -108,7 +108,7 @@ class EngineConfig:
         peak_snr = float(snr_per_gain * peak_gain * turb.scale)
         polyphase = vib.method == "polyphase"
         jittered = polyphase and vib.std_rad > 0.0  # the FIR's correlations exist
-        skip = skip_radius(
+        bound_inputs = SkipBoundInputs(
             peak_snr=peak_snr,
             snr_threshold=scenario.snr_threshold,
             omega=omega,
@@ -133,6 +133,7 @@ class EngineConfig:
             if jittered and turb.scintillating and turb.interval_samples >= 2
             else (),
         )
+        skip = skip_radius(bound_inputs)
         seed = scenario.resolve_seed(seed)
         return cls(
             scenario=scenario,

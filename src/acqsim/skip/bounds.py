@@ -18,7 +18,13 @@ from scipy import special
 
 from acqsim.physics.turbulence import gamma_gamma_pdf
 
-__all__ = ["TurbulenceLaw", "concentration_mean_bound", "gamma_gamma_log_moments", "sum_quantile"]
+__all__ = [
+    "CoverWindow",
+    "TurbulenceLaw",
+    "concentration_mean_bound",
+    "gamma_gamma_log_moments",
+    "sum_quantile",
+]
 
 
 @dataclass(frozen=True)
@@ -37,6 +43,34 @@ class TurbulenceLaw:
     alpha: float
     beta: float
     interval_samples: int
+
+
+@dataclass(frozen=True)
+class CoverWindow:
+    """One cover window as the per-window bounds see it (the inputs they share).
+
+    Attributes
+    ----------
+    kp : float
+        K', peak SNR (h_c = gamma, no offset) over Q-bar (-).
+    omega : float
+        Divergence (rad).
+    sigma : float
+        Per-axis jitter std (rad).
+    m_len : int
+        M, samples in the cover window.
+    theta : float
+        Threshold fraction of Q-bar the cover window must reach (-).
+    turb : TurbulenceLaw or None
+        The Gamma-Gamma law and its coherence interval when h_c scintillates.
+    """
+
+    kp: float
+    omega: float
+    sigma: float
+    m_len: int
+    theta: float
+    turb: TurbulenceLaw | None = None
 
 
 def gamma_gamma_log_moments(
@@ -121,15 +155,7 @@ def sum_quantile(turb: TurbulenceLaw, power: int, count: int, target: float) -> 
     return float(np.min((count * log_m - math.log(half)) / lam))
 
 
-def concentration_mean_bound(
-    *,
-    kp: float,
-    omega: float,
-    gain: float,
-    m_len: int,
-    theta: float,
-    per_window: float,
-) -> float:
+def concentration_mean_bound(window: CoverWindow, *, gain: float, per_window: float) -> float:
     """Largest m(D) (mean SNR over Q at distance >= D) for which a cover window
     of ``m_len`` samples reaches ``theta`` Q with probability <= ``per_window``
     (jitter without scintillation).
@@ -145,16 +171,10 @@ def concentration_mean_bound(
 
     Parameters
     ----------
-    kp : float
-        K', peak SNR over the threshold.
-    omega : float
-        Divergence (rad).
+    window : CoverWindow
+        K' (``kp``), divergence, M (``m_len``) and theta of the cover window.
     gain : float
         G, the jitter FIR's gain (rad per unit white number).
-    m_len : int
-        M, samples in the cover window.
-    theta : float
-        Threshold fraction of Q-bar.
     per_window : float
         Allowed probability per cover window.
 
@@ -163,6 +183,7 @@ def concentration_mean_bound(
     float
         The largest admissible mean m(D) (-); -inf if none.
     """
+    kp, omega, m_len, theta = window.kp, window.omega, window.m_len, window.theta
     kappa = 8.0 * kp * gain**2 / (math.e * omega**2 * m_len)
     lip = kp * (2.0 * math.exp(-0.5) / omega) * gain / math.sqrt(m_len)
     log_b = math.log(1.0 / per_window)

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import special
 
-from acqsim.skip.bounds import TurbulenceLaw, gamma_gamma_log_moments
+from acqsim.skip.bounds import CoverWindow, TurbulenceLaw, gamma_gamma_log_moments
 from acqsim.skip.moments import log_gain_moments, log_mul, log_poly_power
 
 __all__ = [
@@ -108,12 +108,9 @@ def _sum_table(alpha: float, beta: float, count: int, orders: int) -> NDArray[np
 
 
 def jitter_class_log_moments(
+    window: CoverWindow,
     *,
     distance: float,
-    kp: float,
-    omega: float,
-    sigma: float,
-    m_len: int,
     spacing: int,
     orders: int = JITTER_ORDERS,
 ) -> NDArray[np.float64]:
@@ -125,9 +122,10 @@ def jitter_class_log_moments(
     n = ceil(M/chi), chi = spacing, mu_j = (chi K'/M)^j E[g^j] at distance D.
     """
     chi = max(1, int(spacing))
+    kp, m_len = window.kp, window.m_len
     n = -(-int(m_len) // chi)
     j = np.arange(orders + 1, dtype=np.float64)
-    log_g = log_gain_moments(distance, omega, (sigma,), 0.0, j)
+    log_g = log_gain_moments(distance, window.omega, (window.sigma,), 0.0, j)
     log_c = j * math.log(chi * kp / m_len) + log_g - special.gammaln(j + 1.0)
     log_c[0] = 0.0
     return np.asarray(log_poly_power(log_c, n) + special.gammaln(j + 1.0))
@@ -194,16 +192,10 @@ class IntervalBound:
 
     Parameters
     ----------
-    kp : float
-        K', peak SNR (h_c = gamma, no offset) over Q-bar.
-    omega, sigma : float
-        Divergence and per-axis jitter std (rad), sigma > 0.
-    m_len : int
-        M, samples in the cover window.
-    theta : float
-        Threshold fraction of Q-bar the cover window must reach.
-    turb : TurbulenceLaw
-        The Gamma-Gamma law and its coherence interval n_c (samples).
+    window : CoverWindow
+        K' (``kp``), divergence and jitter std (rad, sigma > 0), M
+        (``m_len``), theta, and the Gamma-Gamma law with its coherence
+        interval n_c (``turb``, required).
     jitter_gain : float, optional
         G (rad), the jitter generator's gain from its white numbers
         (:meth:`acqsim.physics.vibration.VibrationModel.operator_norm`); enables the
@@ -230,21 +222,27 @@ class IntervalBound:
 
     def __init__(
         self,
+        window: CoverWindow,
         *,
-        kp: float,
-        omega: float,
-        sigma: float,
-        m_len: int,
-        theta: float,
-        turb: TurbulenceLaw,
         jitter_gain: float | None = None,
         jitter_memory: int | None = None,
         pair_correlations: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = (),
     ) -> None:
-        if sigma <= 0.0:
+        turb = window.turb
+        if window.sigma <= 0.0:
             raise ValueError("IntervalBound: needs jitter (sigma > 0)")
-        self.kp, self.omega, self.sigma = float(kp), float(omega), float(sigma)
-        self.m_len, self.theta = int(m_len), float(theta)
+        if turb is None:
+            raise ValueError("IntervalBound: needs the Gamma-Gamma law (window.turb)")
+        self.window = CoverWindow(
+            kp=float(window.kp),
+            omega=float(window.omega),
+            sigma=float(window.sigma),
+            m_len=int(window.m_len),
+            theta=float(window.theta),
+            turb=turb,
+        )
+        self.kp, self.omega, self.sigma = self.window.kp, self.window.omega, self.window.sigma
+        self.m_len, self.theta = self.window.m_len, self.window.theta
         self.gain = jitter_gain
         self.memory = jitter_memory
         self.pairs = [
@@ -334,14 +332,7 @@ class IntervalBound:
             out = np.minimum(out, -2.0 * t_sq**2 / kappa)
             out = np.minimum(out, -(t_lin**2) / (2.0 * lip**2))
         if self.memory is not None:
-            lm = jitter_class_log_moments(
-                distance=distance,
-                kp=self.kp,
-                omega=self.omega,
-                sigma=self.sigma,
-                m_len=self.m_len,
-                spacing=self.memory,
-            )
+            lm = jitter_class_log_moments(self.window, distance=distance, spacing=self.memory)
             k = np.arange(1, lm.size, dtype=np.float64)
             # min_k (log E[C^k] - k log x): Markov on the k-th power, best k
             env = _lower_envelope(lm[1:], -k, log_x.ravel())
@@ -426,13 +417,16 @@ def interval_bound(
         :func:`interval_pair_correlations` (pair bound on an interval's mean gain).
     """
     law = TurbulenceLaw(turbulence[0], turbulence[1], int(interval_samples))
-    return IntervalBound(
+    window = CoverWindow(
         kp=peak_over_threshold,
         omega=omega,
         sigma=sigma,
         m_len=window_samples,
         theta=threshold_fraction,
         turb=law,
+    )
+    return IntervalBound(
+        window,
         jitter_gain=jitter_gain,
         jitter_memory=jitter_memory_samples,
         pair_correlations=pair_correlations,

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import special
 
-from acqsim.skip.bounds import TurbulenceLaw, gamma_gamma_log_moments
+from acqsim.skip.bounds import CoverWindow, TurbulenceLaw, gamma_gamma_log_moments
 
 __all__ = [
     "class_moment_bound",
@@ -95,15 +95,10 @@ def log_gain_moments(
 
 
 def log_moment_class_bound(
+    window: CoverWindow,
     *,
     distance: float,
-    kp: float,
-    omega: float,
-    sigma: float,
-    m_len: int,
     spacing: int,
-    theta: float,
-    turb: TurbulenceLaw | None,
     kmax: int = 64,
     core_sigmas: tuple[float, ...] | None = None,
     tail_radius: float = 0.0,
@@ -130,20 +125,13 @@ def log_moment_class_bound(
 
     Parameters
     ----------
+    window : CoverWindow
+        K' (``kp``), divergence and jitter std (rad), M (``m_len``), theta and
+        the Gamma-Gamma law (``turb``, None without scintillation).
     distance : float
         D (rad), the smallest nominal beam-receiver distance in the window.
-    kp : float
-        K', peak SNR over the threshold.
-    omega, sigma : float
-        Divergence and per-axis jitter std (rad).
-    m_len : int
-        M, samples in the window.
     spacing : int
         Spacing beyond which samples are independent.
-    theta : float
-        Threshold fraction of Q-bar.
-    turb : TurbulenceLaw or None
-        The Gamma-Gamma law when h_c scintillates.
     kmax : int
         Largest moment order tried.
     core_sigmas : tuple of float, optional
@@ -156,10 +144,11 @@ def log_moment_class_bound(
     float
         log of the bound on P(A/Q >= theta).
     """
+    kp, omega, m_len, theta, turb = window.kp, window.omega, window.m_len, window.theta, window.turb
     chi = max(1, int(spacing))
     n = -(-int(m_len) // chi)
     j = np.arange(kmax + 1, dtype=np.float64)
-    sigmas = (sigma,) if core_sigmas is None else core_sigmas
+    sigmas = (window.sigma,) if core_sigmas is None else core_sigmas
     log_g = log_gain_moments(distance, omega, sigmas, tail_radius, j)
     if turb is None:
         log_z = np.zeros_like(j)
@@ -219,16 +208,19 @@ def class_moment_bound(
         is the core's memory).
     """
     turb = None if turbulence is None else TurbulenceLaw(turbulence[0], turbulence[1], 1)
+    window = CoverWindow(
+        kp=peak_over_threshold,
+        omega=omega,
+        sigma=sigma,
+        m_len=window_samples,
+        theta=threshold_fraction,
+        turb=turb,
+    )
     return math.exp(
         log_moment_class_bound(
+            window,
             distance=distance,
-            kp=peak_over_threshold,
-            omega=omega,
-            sigma=sigma,
-            m_len=window_samples,
             spacing=independence_samples,
-            theta=threshold_fraction,
-            turb=turb,
             kmax=max_order,
             core_sigmas=core_stds,
             tail_radius=tail_radius,

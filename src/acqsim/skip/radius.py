@@ -2,7 +2,11 @@
 
 Plain NumPy/SciPy on SI floats. :func:`skip_radius` gives the nominal
 beam-receiver distance beyond which the detector skips, with a stated bound on
-the probability that a skipped stretch of a field would have reached Q-bar;
+the probability that a skipped stretch of a field would have reached Q-bar,
+from the inputs bundled in :class:`SkipBoundInputs`. It tries, per cover
+step, one helper per bound candidate (deterministic envelope, Markov,
+Chernoff, Gaussian concentration, class moments, the interval bound) and keeps
+the smallest radius;
 the bounds (Markov, Chernoff, Gaussian concentration, class moments with and
 without a core/tail split of the jitter, the interval bound) are derived in ``docs/model.md``
 and measured in ``tests/test_skip_radius.py``.
@@ -14,14 +18,12 @@ import functools
 import math
 from dataclasses import dataclass
 
-from acqsim.skip.bounds import TurbulenceLaw, concentration_mean_bound, sum_quantile
-from acqsim.skip.intervals import (
-    IntervalBound,
-    interval_radius,
-)
+from acqsim.skip.bounds import CoverWindow, TurbulenceLaw, concentration_mean_bound, sum_quantile
+from acqsim.skip.intervals import IntervalBound, interval_radius
 from acqsim.skip.moments import log_moment_class_bound
 
 __all__ = [
+    "SkipBoundInputs",
     "SkipRadius",
     "skip_radius",
 ]
@@ -50,16 +52,220 @@ class SkipRadius:
     method: str
 
 
+@dataclass(frozen=True)
+class SkipBoundInputs:
+    """What the skip bound needs, in one bundle (SI; hashable, so radii are cached).
+
+    Attributes
+    ----------
+    peak_snr : float
+        K, the SNR at zero pointing offset with h_c = gamma (-),
+        K = 2 P_t h_t(0) gamma P_L R_r^2 / N0.
+    snr_threshold : float
+        Q-bar, linear (-).
+    omega : float
+        Divergence (rad).
+    sigma : float
+        Per-axis jitter std (rad).
+    scintillation : bool
+        Whether h_c fluctuates (Gamma-Gamma) or is the constant gamma.
+    window_samples : int
+        N, samples per averaging window.
+    sample_rate_Hz : float
+        f_s (Hz).
+    gap_duration_s : float
+        The longest stretch that can be skipped at once, a field (s).
+    averaging : str
+        ``sliding`` or ``block``.
+    miss_probability : float, default 1e-9
+        Bound on the probability that a skipped stretch would have reached Q-bar.
+    vibration_gain : float, optional
+        G (rad), the jitter generator's gain from its white numbers
+        (``operator_norm`` of :func:`acqsim.physics.vibration.VibrationModel`);
+        enables the concentration bound.
+    turbulence : (float, float, int), optional
+        (alpha, beta, samples per coherence interval) when h_c scintillates.
+    jitter_memory_samples : int, optional
+        Detector samples beyond which two jitter samples are independent (the
+        polyphase FIR's memory, ``taps_per_phase * upsample``); enables the
+        moment bound.
+    jitter_split : tuple, default ()
+        Core/tail splits of the jitter FIR (:func:`acqsim.skip.moments.jitter_splits`):
+        the moment bound is also tried with each core's shorter memory, the
+        tail bounded over the whole field by a union bound that takes half of
+        ``miss_probability``.
+    jitter_pairs : tuple, default ()
+        The jitter FIR's correlations between the halves of a coherence
+        interval (:func:`acqsim.skip.intervals.interval_pair_correlations`);
+        tightens the interval bound's tail of the largest interval weight.
+    """
+
+    peak_snr: float
+    snr_threshold: float
+    omega: float
+    sigma: float
+    scintillation: bool
+    window_samples: int
+    sample_rate_Hz: float
+    gap_duration_s: float
+    averaging: str
+    miss_probability: float = 1e-9
+    vibration_gain: float | None = None
+    turbulence: tuple[float, float, int] | None = None
+    jitter_memory_samples: int | None = None
+    jitter_split: tuple[tuple[int, tuple[float, ...], float], ...] = ()
+    jitter_pairs: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = ()
+
+    @property
+    def kp(self) -> float:
+        """K', peak SNR over Q-bar (-)."""
+        return self.peak_snr / self.snr_threshold
+
+    @property
+    def window(self) -> int:
+        """N, at least 1."""
+        return max(1, int(self.window_samples))
+
+    @property
+    def field_samples(self) -> float:
+        """Detector samples in the longest skipped stretch, T f_s."""
+        return self.gap_duration_s * self.sample_rate_Hz
+
+    @property
+    def turbulence_law(self) -> TurbulenceLaw | None:
+        """The Gamma-Gamma law seen by the bounds; None without scintillation."""
+        if self.scintillation and self.turbulence is not None:
+            return TurbulenceLaw(*self.turbulence)
+        return None
+
+
+@dataclass(frozen=True)
+class _Cover:
+    """One cover step: its windows per field, per-window budget and the window's inputs."""
+
+    step: int
+    windows: int
+    per_window: float
+    window: CoverWindow
+
+
+#: sliding cover windows: steps S = N // k for these k (the smallest radius wins)
+COVER_DIVISORS = (4, 8, 16, 32, 64)
+
+_MARKOV = "Markov bound on the window mean"
+_CONCENTRATION = (
+    "Gaussian concentration of the jitter's contribution (+ Chernoff on the Gamma-Gamma gain)"
+)
+_CHERNOFF = "Chernoff bound on the window mean of the Gamma-Gamma gain"
+_MOMENTS = "moment bound over independent sample classes (jitter memory, coherence interval)"
+_INTERVALS = (
+    "interval bound: Gamma-Gamma window sum given the largest interval weight and the"
+    " jitter's window sum"
+)
+_MOMENTS_SPLIT = (
+    "moment bound over independent sample classes of the jitter's core"
+    " (tail bounded over the field)"
+)
+
+
+def _deterministic_radius(inputs: SkipBoundInputs) -> SkipRadius:
+    """Noiseless: no window reaches Q-bar beyond omega sqrt(ln(K/Q)/2) (exact)."""
+    n, kp = inputs.window, inputs.kp
+    omega = inputs.omega
+    radius = omega * math.sqrt(max(0.0, math.log(kp)) / 2.0) if kp > 1 else 0.0
+    step = max(1, n // 8) if inputs.averaging == "sliding" else n
+    return SkipRadius(
+        radius=radius * (1 + 1e-9) + 1e-12,  # a hair outside, against rounding
+        miss_per_stretch=0.0,
+        miss_per_window=0.0,
+        windows_per_gap=int(math.ceil(inputs.field_samples / step)) + 2,
+        threshold_fraction=1.0,
+        cover_step_samples=step,
+        exact=True,
+        method="deterministic envelope",
+    )
+
+
+def _cover_steps(inputs: SkipBoundInputs) -> list[int]:
+    """Cover steps S to try: N // k for ``COVER_DIVISORS`` (sliding), N (block)."""
+    n = inputs.window
+    if inputs.averaging == "sliding":
+        return sorted({max(1, n // k) for k in COVER_DIVISORS}, reverse=True)
+    if inputs.averaging == "block":
+        return [n]
+    raise ValueError(f"unknown averaging {inputs.averaging!r}")
+
+
+def _cover(inputs: SkipBoundInputs, step: int) -> _Cover:
+    """Cover windows of step S: M = N + S samples, theta = N/M (block: M = N, theta = 1)."""
+    n = inputs.window
+    sliding = inputs.averaging == "sliding"
+    theta = n / (n + step) if sliding else 1.0
+    m_len = n + step if sliding else n
+    windows = int(math.ceil(inputs.field_samples / step)) + 2
+    window = CoverWindow(
+        kp=inputs.kp,
+        omega=inputs.omega,
+        sigma=inputs.sigma,
+        m_len=m_len,
+        theta=theta,
+        turb=inputs.turbulence_law,
+    )
+    return _Cover(step, windows, inputs.miss_probability / windows, window)
+
+
+def _mean_radius(inputs: SkipBoundInputs, mean_bound: float) -> float:
+    """Smallest D with m(D) <= ``mean_bound``, m(D) = K' omega^2/w2 exp(-2 D^2/w2)."""
+    w2 = inputs.omega**2 + 4.0 * inputs.sigma**2
+    m_coef = inputs.kp * inputs.omega**2 / w2
+    if mean_bound <= 0:
+        return math.inf
+    arg = m_coef / mean_bound
+    return math.sqrt(w2 / 2.0 * math.log(arg)) if arg > 1 else 0.0
+
+
+def _markov_radius(inputs: SkipBoundInputs, cover: _Cover) -> float:
+    """Markov: P(A >= theta Q) <= m(D)/theta."""
+    return _mean_radius(inputs, cover.window.theta * cover.per_window)
+
+
+def _chernoff_radius(inputs: SkipBoundInputs, cover: _Cover, turb: TurbulenceLaw) -> float:
+    """Scintillation only: A <= K' exp(-2 D^2/omega^2) mean(z); Chernoff on mean(z)."""
+    m_len = cover.window.m_len
+    nc = max(1, turb.interval_samples)
+    count = int(math.ceil(m_len / nc)) + 1
+    a_bound = nc * sum_quantile(turb, 1, count, cover.per_window) / m_len
+    return _mean_radius(inputs, cover.window.theta / a_bound)
+
+
+def _concentration_radius(inputs: SkipBoundInputs, cover: _Cover, gain: float) -> float | None:
+    """Jitter only: Gaussian concentration of the window mean; None if it gives no bound."""
+    bound = concentration_mean_bound(cover.window, gain=gain, per_window=cover.per_window)
+    return _mean_radius(inputs, bound) if bound > 0 else None
+
+
+def _interval_radius(
+    inputs: SkipBoundInputs, cover: _Cover, upper: float, guess: float | None
+) -> float:
+    """Jitter and scintillation: the interval bound (:class:`IntervalBound`).
+
+    It replaced concentration + Chernoff (37.3 urad for Table 1 weak against
+    30.2, whose truncated-MGF table cost ~0.5 s a step).
+    """
+    ib = IntervalBound(
+        cover.window,
+        jitter_gain=inputs.vibration_gain,
+        jitter_memory=inputs.jitter_memory_samples,
+        pair_correlations=inputs.jitter_pairs,
+    )
+    return interval_radius(ib, cover.per_window, upper, guess=guess)
+
+
 def _moment_radius(
+    window: CoverWindow,
     *,
-    kp: float,
-    omega: float,
-    sigma: float,
-    m_len: int,
     spacing: int,
-    theta: float,
     per_window: float,
-    turb: TurbulenceLaw | None,
     upper: float,
     core_sigmas: tuple[float, ...] | None = None,
     tail_radius: float = 0.0,
@@ -70,14 +276,9 @@ def _moment_radius(
     def ok(d: float) -> bool:
         return (
             log_moment_class_bound(
+                window,
                 distance=d,
-                kp=kp,
-                omega=omega,
-                sigma=sigma,
-                m_len=m_len,
                 spacing=spacing,
-                theta=theta,
-                turb=turb,
                 core_sigmas=core_sigmas,
                 tail_radius=tail_radius,
             )
@@ -98,71 +299,96 @@ def _moment_radius(
     return hi
 
 
-#: sliding cover windows: steps S = N // k for these k (the smallest radius wins)
-COVER_DIVISORS = (4, 8, 16, 32, 64)
+def _class_moment_radii(
+    inputs: SkipBoundInputs, cover: _Cover, memory: int, upper: float
+) -> list[tuple[float, str]]:
+    """Class moments over the whole jitter, then over each core of ``jitter_split``.
 
-_CONCENTRATION = (
-    "Gaussian concentration of the jitter's contribution (+ Chernoff on the Gamma-Gamma gain)"
-)
-_CHERNOFF = "Chernoff bound on the window mean of the Gamma-Gamma gain"
-_MOMENTS = "moment bound over independent sample classes (jitter memory, coherence interval)"
-_INTERVALS = (
-    "interval bound: Gamma-Gamma window sum given the largest interval weight and the"
-    " jitter's window sum"
-)
-_MOMENTS_SPLIT = (
-    "moment bound over independent sample classes of the jitter's core"
-    " (tail bounded over the field)"
-)
+    Each search is bracketed by the smallest radius found so far (``upper``).
+    A split spends half of ``miss_probability`` on its tail event (the tail
+    leaves radius R at some sample of the field, a union bound
+    F exp(-R^2 / (2 s_t^2))), half on the windows.
+    """
+    window = cover.window
+    turb = window.turb
+    nc = turb.interval_samples if turb is not None else 1
+    spacing = max(int(memory) if inputs.sigma > 0.0 else 1, nc)
+    moment = _moment_radius(window, spacing=spacing, per_window=cover.per_window, upper=upper)
+    out = [(moment, _MOMENTS)]
+    upper = min(upper, moment)
+    half = inputs.miss_probability / 2.0
+    for core_memory, core_sigmas, tail_sigma in inputs.jitter_split if inputs.sigma > 0.0 else ():
+        tail_radius = tail_sigma * math.sqrt(2.0 * math.log(max(inputs.field_samples, 1) / half))
+        split = _moment_radius(
+            window,
+            spacing=max(core_memory, nc),
+            per_window=half / cover.windows,
+            upper=upper,
+            core_sigmas=core_sigmas,
+            tail_radius=tail_radius,
+        )
+        out.append((split, _MOMENTS_SPLIT))
+        upper = min(upper, split)
+    return out
+
+
+def _cover_radius(
+    inputs: SkipBoundInputs, cover: _Cover, guess: float | None
+) -> tuple[SkipRadius, float | None]:
+    """The smallest radius of the candidates that apply at one cover step.
+
+    Returns the step's :class:`SkipRadius` and the interval radius found (a
+    bracket guess for the next step; ``guess`` unchanged when not computed).
+    """
+    sigma, turb, gain = inputs.sigma, cover.window.turb, inputs.vibration_gain
+    candidates = [(_markov_radius(inputs, cover), _MARKOV)]
+    if sigma == 0.0 and turb is not None:
+        candidates.append((_chernoff_radius(inputs, cover, turb), _CHERNOFF))
+    elif sigma > 0.0 and turb is not None:
+        found = _interval_radius(inputs, cover, min(c[0] for c in candidates), guess)
+        guess = found if math.isfinite(found) else None
+        candidates.append((found, _INTERVALS))
+    elif sigma > 0.0 and gain is not None and not inputs.scintillation:
+        concentration = _concentration_radius(inputs, cover, gain)
+        if concentration is not None:
+            candidates.append((concentration, _CONCENTRATION))
+    memory = inputs.jitter_memory_samples
+    if memory is not None and (turb is not None or not inputs.scintillation):
+        candidates += _class_moment_radii(inputs, cover, memory, min(c[0] for c in candidates))
+    radius, method = min(candidates)
+    # the split spends half the budget on its tail event, half on the windows
+    window_share = cover.per_window / 2.0 if method == _MOMENTS_SPLIT else cover.per_window
+    result = SkipRadius(
+        radius=radius,
+        miss_per_stretch=inputs.miss_probability,
+        miss_per_window=window_share,
+        windows_per_gap=cover.windows,
+        threshold_fraction=cover.window.theta,
+        cover_step_samples=cover.step,
+        exact=False,
+        method=method + ", union over cover windows",
+    )
+    return result, guess
 
 
 @functools.lru_cache(maxsize=64)
-def skip_radius(
-    *,
-    peak_snr: float,
-    snr_threshold: float,
-    omega: float,
-    sigma: float,
-    scintillation: bool,
-    window_samples: int,
-    sample_rate_Hz: float,
-    gap_duration_s: float,
-    averaging: str,
-    miss_probability: float = 1e-9,
-    vibration_gain: float | None = None,
-    turbulence: tuple[float, float, int] | None = None,
-    jitter_memory_samples: int | None = None,
-    jitter_split: tuple[tuple[int, tuple[float, ...], float], ...] = (),
-    jitter_pairs: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = (),
-) -> SkipRadius:
+def skip_radius(inputs: SkipBoundInputs) -> SkipRadius:
     """The radius outside which the detector skips, with its miss bound.
 
     Parameters
     ----------
-    peak_snr : SNR at zero pointing offset with h_c = gamma, K = 2 P_t h_t(0) gamma P_L R_r^2/N0.
-    snr_threshold : Q-bar, linear.
-    omega, sigma : divergence and per-axis jitter std (rad).
-    scintillation : whether h_c fluctuates (Gamma-Gamma) or is the constant gamma.
-    window_samples : N, samples per averaging window.
-    sample_rate_Hz : f_s.
-    gap_duration_s : the longest stretch that can be skipped at once (a field).
-    averaging : "sliding" or "block".
-    miss_probability : bound on the probability that a skipped stretch would
-        have reached Q-bar (default 1e-9).
-    vibration_gain : G (rad), the jitter generator's gain from its white numbers
-        (:meth:`acqsim.physics.vibration.VibrationModel.operator_norm`); enables the
-        concentration bound.
-    turbulence : (alpha, beta, samples per coherence interval) when h_c scintillates.
-    jitter_memory_samples : detector samples beyond which two jitter samples are
-        independent (the FIR's memory, ``taps_per_phase * upsample`` of
-        :class:`acqsim.physics.vibration.VibrationModel`); enables the moment bound.
-    jitter_split : core/tail splits of the jitter FIR (:func:`jitter_splits`):
-        the moment bound is also tried with each core's shorter memory, the
-        tail bounded over the whole field by a union bound that takes half of
-        ``miss_probability``.
-    jitter_pairs : the jitter FIR's correlations between the halves of a
-        coherence interval (:func:`acqsim.skip.intervals.interval_pair_correlations`);
-        tightens the interval bound's tail of the largest interval weight.
+    inputs : SkipBoundInputs
+        The link's SNR scale, jitter, scintillation, averaging and budget.
+
+    Returns
+    -------
+    SkipRadius
+        The smallest radius over the cover steps and the candidates that apply.
+
+    Raises
+    ------
+    ValueError
+        If the peak SNR or the threshold is not positive, or the averaging unknown.
 
     Notes
     -----
@@ -223,133 +449,14 @@ def skip_radius(
     Every candidate that applies is computed for each cover step and the
     smallest radius is used; ``method`` names the winner.
     """
-    if peak_snr <= 0 or snr_threshold <= 0:
+    if inputs.peak_snr <= 0 or inputs.snr_threshold <= 0:
         raise ValueError("peak_snr and snr_threshold must be > 0")
-    n = max(1, int(window_samples))
-    field_samples = gap_duration_s * sample_rate_Hz
-    kp = peak_snr / snr_threshold
-    if sigma == 0.0 and not scintillation:
-        radius = omega * math.sqrt(max(0.0, math.log(kp)) / 2.0) if kp > 1 else 0.0
-        step = max(1, n // 8) if averaging == "sliding" else n
-        return SkipRadius(
-            radius=radius * (1 + 1e-9) + 1e-12,  # a hair outside, against rounding
-            miss_per_stretch=0.0,
-            miss_per_window=0.0,
-            windows_per_gap=int(math.ceil(field_samples / step)) + 2,
-            threshold_fraction=1.0,
-            cover_step_samples=step,
-            exact=True,
-            method="deterministic envelope",
-        )
-    if averaging == "sliding":
-        steps = sorted({max(1, n // k) for k in COVER_DIVISORS}, reverse=True)
-    elif averaging == "block":
-        steps = [n]
-    else:
-        raise ValueError(f"unknown averaging {averaging!r}")
-    w2 = omega**2 + 4.0 * sigma**2
-    m_coef = kp * omega**2 / w2  # m(D) = m_coef exp(-2 D^2 / w2)
-
-    def radius_for(mean_bound: float) -> float:
-        """Smallest D with m(D) <= mean_bound."""
-        if mean_bound <= 0:
-            return math.inf
-        arg = m_coef / mean_bound
-        return math.sqrt(w2 / 2.0 * math.log(arg)) if arg > 1 else 0.0
-
+    if inputs.sigma == 0.0 and not inputs.scintillation:
+        return _deterministic_radius(inputs)
     best: SkipRadius | None = None
-    turb = TurbulenceLaw(*turbulence) if (scintillation and turbulence is not None) else None
-    previous_interval: float | None = None  # the last step's interval radius, a bracket guess
-    for step in steps:
-        theta = n / (n + step) if averaging == "sliding" else 1.0
-        m_len = n + step if averaging == "sliding" else n
-        windows = int(math.ceil(field_samples / step)) + 2
-        per_window = miss_probability / windows
-        candidates = [(radius_for(theta * per_window), "Markov bound on the window mean")]
-        if sigma == 0.0 and turb is not None:
-            # scintillation only: A <= K' exp(-2 D^2/omega^2) mean(z); Chernoff on mean(z)
-            nc = max(1, turb.interval_samples)
-            count = int(math.ceil(m_len / nc)) + 1
-            a_bound = nc * sum_quantile(turb, 1, count, per_window) / m_len
-            candidates.append((radius_for(theta / a_bound), _CHERNOFF))
-        elif sigma > 0.0 and turb is not None:
-            # jitter and scintillation: the interval bound (it replaced concentration +
-            # Chernoff, 37.3 urad for Table 1 weak against 30.2, whose truncated-MGF
-            # table cost ~0.5 s a step)
-            ib = IntervalBound(
-                kp=kp,
-                omega=omega,
-                sigma=sigma,
-                m_len=m_len,
-                theta=theta,
-                turb=turb,
-                jitter_gain=vibration_gain,
-                jitter_memory=jitter_memory_samples,
-                pair_correlations=jitter_pairs,
-            )
-            upper = min(c[0] for c in candidates)
-            found = interval_radius(ib, per_window, upper, guess=previous_interval)
-            previous_interval = found if math.isfinite(found) else None
-            candidates.append((found, _INTERVALS))
-        elif sigma > 0.0 and vibration_gain is not None and not scintillation:
-            bound = concentration_mean_bound(
-                kp=kp,
-                omega=omega,
-                gain=vibration_gain,
-                m_len=m_len,
-                theta=theta,
-                per_window=per_window,
-            )
-            if bound > 0:
-                candidates.append((radius_for(bound), _CONCENTRATION))
-        if jitter_memory_samples is not None and (turb is not None or not scintillation):
-            spacing = max(
-                int(jitter_memory_samples) if sigma > 0.0 else 1,
-                turb.interval_samples if turb is not None else 1,
-            )
-            moment = _moment_radius(
-                kp=kp,
-                omega=omega,
-                sigma=sigma,
-                m_len=m_len,
-                spacing=spacing,
-                theta=theta,
-                per_window=per_window,
-                turb=turb,
-                upper=min(c[0] for c in candidates),
-            )
-            candidates.append((moment, _MOMENTS))
-            for core_memory, core_sigmas, tail_sigma in jitter_split if sigma > 0.0 else ():
-                # P(|u_tail| > R at some sample of the field) <= F exp(-R^2 / (2 s_t^2))
-                half = miss_probability / 2.0
-                tail_radius = tail_sigma * math.sqrt(2.0 * math.log(max(field_samples, 1) / half))
-                split = _moment_radius(
-                    kp=kp,
-                    omega=omega,
-                    sigma=sigma,
-                    m_len=m_len,
-                    spacing=max(core_memory, turb.interval_samples if turb is not None else 1),
-                    theta=theta,
-                    per_window=half / windows,
-                    turb=turb,
-                    upper=min(c[0] for c in candidates),
-                    core_sigmas=core_sigmas,
-                    tail_radius=tail_radius,
-                )
-                candidates.append((split, _MOMENTS_SPLIT))
-        radius, method = min(candidates)
-        # the split spends half the budget on its tail event, half on the windows
-        window_share = per_window / 2.0 if method == _MOMENTS_SPLIT else per_window
-        cand = SkipRadius(
-            radius=radius,
-            miss_per_stretch=miss_probability,
-            miss_per_window=window_share,
-            windows_per_gap=windows,
-            threshold_fraction=theta,
-            cover_step_samples=step,
-            exact=False,
-            method=method + ", union over cover windows",
-        )
+    guess: float | None = None  # the last step's interval radius, a bracket guess
+    for step in _cover_steps(inputs):
+        cand, guess = _cover_radius(inputs, _cover(inputs, step), guess)
         if best is None or cand.radius < best.radius:
             best = cand
     assert best is not None
