@@ -151,10 +151,9 @@ def interval_pair_correlations(
 
     Parameters
     ----------
-    taps : numpy.ndarray
-        The M L taps (rad per unit white number), ``h[p + m L]``.
-    taps_per_phase, upsample : int
-        M and L.
+    taps, taps_per_phase, upsample
+        The polyphase FIR (its ``M L`` taps, M and L), as for
+        :func:`acqsim.skip.moments.jitter_splits`.
     interval_samples : int
         n_c, samples per coherence interval (>= 2).
     """
