@@ -26,7 +26,7 @@ import pytest
 
 from acqsim.engine.config import EngineConfig
 from acqsim.physics.turbulence import TurbulenceModel, gamma_gamma_from_rytov
-from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration import JitterGenerator, VibrationModel
 from acqsim.scenario import load_scenario
 from acqsim.skip.bounds import CoverWindow, TurbulenceLaw
 from acqsim.skip.intervals import (
@@ -50,7 +50,7 @@ KP = 2.5  # peak SNR over Q-bar, as in Table 1 medium (2.54)
 WINDOWS = 1500  # independent windows per distance (disjoint, 2 memory lengths apart)
 
 
-def _models() -> tuple[VibrationModel, TurbulenceModel]:
+def _models() -> tuple[JitterGenerator, TurbulenceModel]:
     vib = VibrationModel(SIGMA, 1000.0, FS)
     turb = TurbulenceModel(1.0, ALPHA, BETA, 1e-3, FS)
     return vib, turb
@@ -202,7 +202,7 @@ IV_WINDOW = 200
 IV_WINDOWS = 40_000
 
 
-def _interval_models() -> tuple[VibrationModel, TurbulenceModel]:
+def _interval_models() -> tuple[JitterGenerator, TurbulenceModel]:
     return VibrationModel(SIGMA, 1000.0, FS), TurbulenceModel(1.0, ALPHA, BETA, 2e-3, FS)
 
 

@@ -10,7 +10,7 @@ import pytest
 from numpy.typing import NDArray
 from scipy import signal
 
-from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration import JitterGenerator, VibrationModel
 from acqsim.physics.vibration.psd import from_psd_file, psd_std
 from acqsim.streams import BlockStream, stream_key
 
@@ -25,7 +25,7 @@ def streams(seed: int) -> tuple[BlockStream, BlockStream]:
     return BlockStream(stream_key(seed, 0)), BlockStream(stream_key(seed, 1))
 
 
-def effective_samples(model: VibrationModel, n: int) -> float:
+def effective_samples(model: JitterGenerator, n: int) -> float:
     """Independent-sample equivalent of n samples for variance/correlation estimates.
 
     Var(s^2) = 2 σ^4 Σ_k ρ(k)^2 / n for a Gaussian process, with ρ the
@@ -39,16 +39,16 @@ def effective_samples(model: VibrationModel, n: int) -> float:
 
 
 @pytest.fixture(scope="module")
-def model() -> VibrationModel:
+def model() -> JitterGenerator:
     return VibrationModel(SIGMA, BAND, FS)
 
 
 @pytest.fixture(scope="module")
-def series(model: VibrationModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def series(model: JitterGenerator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return model.window(*streams(42), 0, N)
 
 
-def test_design_attributes(model: VibrationModel) -> None:
+def test_design_attributes(model: JitterGenerator) -> None:
     assert model.upsample == 25 and model.low_rate_Hz == 400.0
     assert model.taps.size == 800 and model.history == 31
     # Every polyphase branch carries variance exactly σ² (stationary variance);
@@ -58,19 +58,19 @@ def test_design_attributes(model: VibrationModel) -> None:
     assert model.branch_energy_spread < 1e-5
 
 
-def test_effective_samples_is_2BT(model: VibrationModel) -> None:
+def test_effective_samples_is_2BT(model: JitterGenerator) -> None:
     # The filter's exact N_eff agrees with 2 B T to within the transition band's share (~1 %).
     assert effective_samples(model, N) == pytest.approx(2 * BAND * T, rel=0.03)
 
 
-def test_std_per_axis(model: VibrationModel, series: tuple[NDArray[np.float64], ...]) -> None:
+def test_std_per_axis(model: JitterGenerator, series: tuple[NDArray[np.float64], ...]) -> None:
     # SE of the sample std: σ / sqrt(2 N_eff); N_eff ≈ 2BT = 40 000, so SE = 0.35 % of σ.
     se = 1.0 / np.sqrt(2 * effective_samples(model, N))
     for axis in series:
         assert abs(axis.std() / SIGMA - 1.0) < 3 * se
 
 
-def test_axes_uncorrelated(model: VibrationModel, series: tuple[NDArray[np.float64], ...]) -> None:
+def test_axes_uncorrelated(model: JitterGenerator, series: tuple[NDArray[np.float64], ...]) -> None:
     # For independent processes SE(r) = 1/sqrt(N_eff) = 0.005.
     x, y = series
     r = np.corrcoef(x, y)[0, 1]
@@ -110,14 +110,14 @@ def test_welch_psd(series: tuple[NDArray[np.float64], ...]) -> None:
     ],
 )
 def test_window_equals_slice_of_full_series_bitwise(
-    model: VibrationModel, series: tuple[NDArray[np.float64], ...], a: int, b: int
+    model: JitterGenerator, series: tuple[NDArray[np.float64], ...], a: int, b: int
 ) -> None:
     x, y = model.window(*streams(42), a, b)
     assert np.array_equal(x, series[0][a:b]) and np.array_equal(y, series[1][a:b])
 
 
 def test_random_windows_bitwise(
-    model: VibrationModel, series: tuple[NDArray[np.float64], ...]
+    model: JitterGenerator, series: tuple[NDArray[np.float64], ...]
 ) -> None:
     rng = np.random.default_rng(3)
     sx, sy = streams(42)  # one pair reused, as the engine does along a field
@@ -139,7 +139,7 @@ class ArrayStream(BlockStream):
         return self.values[start + self.offset : stop + self.offset].copy()
 
 
-def test_causal_dependence_on_low_rate_history(model: VibrationModel) -> None:
+def test_causal_dependence_on_low_rate_history(model: JitterGenerator) -> None:
     # Sample n depends on w[q - M + 1 .. q], q = floor(n / L), and on nothing else.
     big_l, hist = model.upsample, model.history
     offset = 2 * hist
@@ -275,7 +275,7 @@ def test_invalid_parameters(kwargs: dict[str, object]) -> None:
         VibrationModel(**kwargs)  # type: ignore[arg-type]
 
 
-def test_window_arguments(model: VibrationModel) -> None:
+def test_window_arguments(model: JitterGenerator) -> None:
     with pytest.raises(ValueError):
         model.window(*streams(1), -1, 10)
     x, _ = model.window(*streams(1), 10, 10)
@@ -291,12 +291,12 @@ PSD_S = 1e-12 / PSD_F  # 1/f from 0.01 Hz to f_s / 4: 3.4 decades, four bands
 
 
 @pytest.fixture(scope="module")
-def lowfreq() -> VibrationModel:
+def lowfreq() -> JitterGenerator:
     return VibrationModel(1.0, LOW_BAND, LOW_FS, psd=(PSD_F, PSD_S))
 
 
 @pytest.fixture(scope="module")
-def lowfreq_series(lowfreq: VibrationModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def lowfreq_series(lowfreq: JitterGenerator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return lowfreq.window(*streams(5), 0, 4_000_000)
 
 

@@ -9,7 +9,8 @@ from typing import Any
 from acqsim.engine.kernel import KERNELS, default_kernel
 from acqsim.physics.channel import LinkBudget
 from acqsim.physics.turbulence import TurbulenceModel
-from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration import JitterGenerator, VibrationModel
+from acqsim.physics.vibration.polyphase import PolyphaseJitter
 from acqsim.physics.vibration.psd import from_psd_file
 from acqsim.scan import spiral
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
@@ -39,7 +40,7 @@ class EngineConfig:
     kernel: str
     transmit_power_W: float
     budget: LinkBudget
-    vibration: VibrationModel
+    vibration: JitterGenerator
     turbulence: TurbulenceModel
     skip: SkipRadius
     field_duration_s: float
@@ -106,7 +107,7 @@ class EngineConfig:
         peak_gain = budget.peak_gain(omega)
         snr_per_gain = budget.snr_per_gain(p_t)
         peak_snr = float(snr_per_gain * peak_gain * turb.scale)
-        polyphase = vib.method == "polyphase"
+        polyphase = isinstance(vib, PolyphaseJitter)
         jittered = polyphase and vib.std_rad > 0.0  # the FIR's correlations exist
         bound_inputs = SkipBoundInputs(
             peak_snr=peak_snr,

@@ -1,7 +1,9 @@
 """The multi-rate jitter generator: bands of FIRs at decreasing rates, cubic interpolation.
 
-Used by :class:`acqsim.physics.vibration.VibrationModel` for ``method="multirate"``
-(flat spectra at low bandwidths, whose polyphase design would be too long).
+:class:`MultirateJitter`, built by :func:`acqsim.physics.vibration.VibrationModel`
+for ``method="multirate"`` (low bandwidths, whose polyphase design would be too
+long, and low-frequency PSD content it cannot resolve; the package notes give
+the design, its accuracy and cost).
 Band ``b`` holds ``[c_b / 2, 2 c_{b-1}]`` around the crossovers
 ``c_b = B / K^{b+1}``; each band's FIR runs at its own rate and is
 interpolated to the detector rate.
@@ -13,10 +15,11 @@ import math
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy import fft as sfft
 from scipy import signal
 
+from acqsim.physics.vibration.psd import check_psd
 from acqsim.streams import BlockStream
 
 __all__ = [
@@ -26,6 +29,7 @@ __all__ = [
     "MAX_BAND_UPSAMPLE",
     "RESOLUTION_DIVISOR",
     "MultirateBand",
+    "MultirateJitter",
     "band_plan",
     "peak_response_squared",
     "upper_share",
@@ -258,3 +262,160 @@ def band_plan(
             )
         plan.append((top, upper, lower, big_l, taps))
     return plan
+
+
+class MultirateJitter:
+    """Two jitter axes, each the sum of :class:`MultirateBand` outputs (package notes).
+
+    Built by :func:`acqsim.physics.vibration.VibrationModel`, which checks
+    the inputs and finds ``lowest_Hz``.
+
+    Parameters
+    ----------
+    std_rad : float
+        Per-axis standard deviation σ (rad), >= 0.
+    bandwidth_Hz : float
+        Band edge ``B`` (Hz).
+    sample_rate_Hz : float
+        Detector sample rate ``f_s`` (Hz).
+    psd : (array_like, array_like) or None
+        One-sided PSD shape ``(frequency_Hz, psd_rad2_per_Hz)``; None: flat up to ``B``.
+    lowest_Hz : float
+        The PSD's lowest frequency of detail below ``B`` (Hz,
+        :func:`acqsim.physics.vibration.psd.lowest_detail_Hz`).
+    kaiser_beta : float
+        Kaiser window parameter of the band FIRs.
+
+    Attributes
+    ----------
+    method : str
+        ``"multirate"``.
+    bands : list of MultirateBand
+        The bands with content, top band first.
+    upsample, low_rate_Hz, taps, taps_per_phase
+        Those of the top band (L, its rate in Hz, its FIR, the FIR's length).
+    history : int
+        The largest over the bands.
+    branch_energy_spread : float
+        0 (every interpolation phase is scaled exactly).
+    """
+
+    method = "multirate"
+
+    def __init__(
+        self,
+        std_rad: float,
+        bandwidth_Hz: float,
+        sample_rate_Hz: float,
+        psd: tuple[ArrayLike, ArrayLike] | None,
+        *,
+        lowest_Hz: float,
+        kaiser_beta: float,
+    ) -> None:
+        self.std_rad = float(std_rad)
+        self.bandwidth_Hz = float(bandwidth_Hz)
+        self.sample_rate_Hz = fs = float(sample_rate_Hz)
+        plan = band_plan(self.bandwidth_Hz, fs, lowest_Hz)
+        specs = []
+        for top, upper, lower, big_l, taps in plan:
+            rate = fs / big_l
+            nfreqs = 1 + 2 ** max(16, math.ceil(math.log2(taps)) + 1)
+            f = np.linspace(0.0, rate / 2.0, nfreqs)
+            share = np.ones_like(f)
+            if lower is not None:
+                share *= upper_share(f, lower)
+            if upper is not None:
+                share *= 1.0 - upper_share(f, upper)
+            s = self._target(psd, f) * share * (f <= top)
+            specs.append((big_l, taps, s, float(np.trapezoid(s, f))))
+        total = sum(p for *_, p in specs)
+        if not total > 0.0:
+            raise ValueError("VibrationModel: the PSD is zero over [0, bandwidth_Hz]")
+        self.bands: list[MultirateBand] = []
+        for lane, (big_l, taps, s, power) in enumerate(specs, start=1):
+            if power <= 0.0:
+                continue  # no content in this band
+            amp = np.sqrt(s / s.max())
+            var = self.std_rad**2 * power / total
+            self.bands.append(MultirateBand(lane, big_l, fs, amp, var, taps, kaiser_beta))
+        first = self.bands[0]
+        self.upsample = first.upsample
+        self.low_rate_Hz = first.rate_Hz
+        self.taps_per_phase = first.taps.size
+        self.taps: NDArray[np.float64] = first.taps
+        self.history = max(b.history for b in self.bands)
+        self.branch_energy_spread = 0.0
+
+    def _target(
+        self, psd: tuple[ArrayLike, ArrayLike] | None, f: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Target PSD shape at ``f`` (held at the table's ends, zero above B)."""
+        if psd is None:
+            s = np.ones_like(f)
+        else:
+            ft, st = check_psd(*psd)
+            s = np.interp(f, ft, st)
+        return np.where(f <= self.bandwidth_Hz, s, 0.0)
+
+    def __repr__(self) -> str:
+        return (
+            f"MultirateJitter(std_rad={self.std_rad!r}, bandwidth_Hz={self.bandwidth_Hz!r},"
+            f" sample_rate_Hz={self.sample_rate_Hz!r}, bands={len(self.bands)})"
+        )
+
+    def design_bytes(self) -> int:
+        """Estimated peak memory (bytes) of the design (the largest band's ``firwin2``)."""
+        design = 0
+        for b in self.bands:
+            nfreqs = 1 + 2 ** max(16, math.ceil(math.log2(b.taps.size)) + 1)
+            design = max(design, 80 * nfreqs + 32 * b.weights.size)
+        return design
+
+    def operator_norm(self, nfft: int = 8192) -> float:
+        """Bound on the gain from the white numbers to detector samples (rad).
+
+        The bands have independent inputs: ``G^2`` is the sum of the bands'
+        ``G_b^2`` (:meth:`MultirateBand.gain_squared`).
+        """
+        if self.std_rad == 0.0:
+            return 0.0
+        return math.sqrt(sum(b.gain_squared(nfft) for b in self.bands))
+
+    def memory_bytes(self, samples: int) -> int:
+        """Estimated peak memory (bytes) for windows of ``samples`` samples.
+
+        The bands' tables (FIRs, FFT spectra, interpolation weights) plus the
+        temporaries of one :meth:`window` call (both axes). Rounded up from
+        tracemalloc measurements (see ``tests/test_vibration.py``).
+        """
+        n = max(1, int(samples))
+        total = 24 * n  # the two accumulated axes and one band output
+        for b in self.bands:
+            big_l, m = b.upsample, b.taps.size
+            tables = 8 * b.weights.size + 16 * b.nfft + 8 * m
+            covered = n + 2 * b.rows * big_l
+            low = covered // big_l + 2 * b.chunk + m + 8
+            temps = 8 * (2 * covered + 2 * low) + 16 * 4 * b.nfft
+            total += tables + temps
+        return int(total)
+
+    def window(
+        self, stream_x: BlockStream, stream_y: BlockStream, n0: int, n1: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Jitter of both axes at detector samples ``n0 .. n1-1`` of a field (rad).
+
+        Band ``b`` of an axis draws from lane ``b.lane`` of the axis's stream.
+        See :meth:`acqsim.physics.vibration.JitterGenerator.window`.
+        """
+        n0, n1 = int(n0), int(n1)
+        if not 0 <= n0 <= n1:
+            raise ValueError(f"VibrationModel.window: need 0 <= n0 <= n1, got {n0}, {n1}")
+        if n1 == n0 or self.std_rad == 0.0:
+            return np.zeros(n1 - n0), np.zeros(n1 - n0)
+        axes = []
+        for stream in (stream_x, stream_y):
+            total = np.zeros(n1 - n0)
+            for band in self.bands:
+                total += band.window(stream.on_lane(band.lane), n0, n1)
+            axes.append(total)
+        return axes[0], axes[1]
