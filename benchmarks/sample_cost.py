@@ -92,7 +92,7 @@ def main() -> None:
         return link.evaluate(n0 + AVERAGE - 1, n0 + WINDOW - 1)
 
     def positions(n0: int) -> object:
-        return spiral.sample_positions(n0, n0 + WINDOW, FS, cfg.pitch, cfg.speed)
+        return spiral.sample_positions(n0, n0 + WINDOW, FS, cfg.scenario.pitch, cfg.scenario.speed)
 
     result = {
         "window_samples": WINDOW,

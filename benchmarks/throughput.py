@@ -239,7 +239,7 @@ def instrumented() -> Iterator[dict[str, Any]]:
 def minimum_window_ends(lf: LinkField, upto: int) -> int:
     """Window ends a link-field needs: passes ``[t_enter, t_exit] f_s`` + N, merged, <= upto."""
     cfg = lf.cfg
-    fs, n = cfg.sample_rate_Hz, cfg.window
+    fs, n = cfg.scenario.sample_rate_Hz, cfg.scenario.window_samples
     last = min(cfg.field_samples - 1, upto)
     spans = []
     for p in lf.passes:
@@ -268,8 +268,8 @@ def trial_accounting(cfg: EngineConfig, trials: range) -> dict[str, Any]:
         for t in trials:
             results[t] = simulate_trial(cfg, t, EventRecorder())
         wall = time.perf_counter() - t0
-    fs = cfg.sample_rate_Hz
-    span = cfg.field_duration_s + cfg.reset_duration_s
+    fs = cfg.scenario.sample_rate_Hz
+    span = cfg.field_duration_s + cfg.scenario.reset_duration_s
     minimum = whole = passes = link_fields = 0
     for trial, fld, lf in stats["fields"]:
         res = results[trial]

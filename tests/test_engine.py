@@ -296,9 +296,11 @@ def test_fast_kernel_equals_reference_on_random_stretches(path: Path, over: dict
                 crossings += 1
                 assert fast.end(k - 1) == ref.crossing
             np.testing.assert_allclose(
-                fast.averages, ref.averages[:k], rtol=1e-12, atol=1e-12 * cfg.threshold
+                fast.averages, ref.averages[:k], rtol=1e-12, atol=1e-12 * cfg.scenario.snr_threshold
             )
-            worst = max(worst, _relative_gap(fast.averages, ref.averages[:k], cfg.threshold))
+            worst = max(
+                worst, _relative_gap(fast.averages, ref.averages[:k], cfg.scenario.snr_threshold)
+            )
             assert fast.samples <= ref.samples
     print(f"largest |fast - reference| / max(|reference|, Q-bar): {worst:.1e}")
     if path == MEDIUM and not over:
@@ -365,7 +367,7 @@ def test_recorder_owns_the_energy_account() -> None:
     assert rec.total_energy(2.0) == pytest.approx(2 * 2.0 * cfg.transmit_power_W)
     rec.end_field(3.0)
     rec.reset()
-    expected = 3.0 * cfg.transmit_power_W + cfg.reset_energy_J
+    expected = 3.0 * cfg.transmit_power_W + cfg.scenario.reset_energy_J
     assert rec.terminal_energies() == pytest.approx((expected, expected))
     assert rec.total_energy(10.0) == pytest.approx(2 * expected)  # not transmitting
 

@@ -166,13 +166,13 @@ def test_table1_radius_and_its_method() -> None:
     skip = cfg.skip
     assert skip.method.startswith("interval bound")
     assert skip.radius <= 58e-6
-    kp = cfg.snr_per_gain * cfg.peak_gain * cfg.turbulence.scale / cfg.threshold
+    kp = cfg.snr_per_gain * cfg.peak_gain * cfg.turbulence.scale / cfg.scenario.snr_threshold
     vib = cfg.vibration
     kw = {
         "peak_over_threshold": kp,
-        "omega": cfg.omega,
-        "sigma": cfg.sigma,
-        "window_samples": cfg.window + skip.cover_step_samples,
+        "omega": cfg.scenario.divergence,
+        "sigma": cfg.scenario.vibration_std,
+        "window_samples": cfg.scenario.window_samples + skip.cover_step_samples,
         "interval_samples": cfg.turbulence.interval_samples,
         "turbulence": (cfg.turbulence.alpha, cfg.turbulence.beta),
         "threshold_fraction": skip.threshold_fraction,

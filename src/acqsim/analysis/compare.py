@@ -386,7 +386,7 @@ def run_summary(result: RunResult) -> dict[str, Any]:
     tr = result.trials
     scen = cfg.scenario
     pt = model_point(scen)
-    stare = cfg.mode == "scan-stare"
+    stare = cfg.scenario.mode == "scan-stare"
     e_pred = pt.stare_energy_J if stare else pt.dual_energy_J
     t_pred = pt.stare_time_s if stare else pt.dual_time_s
     p_snr = result.p_snr
@@ -404,7 +404,7 @@ def run_summary(result: RunResult) -> dict[str, Any]:
     cv = run_cv_fields(run_model(scen, cfg.seed, cfg.transmit_power_W), tr)
     summary: dict[str, Any] = {
         "trials": int(len(tr)),
-        "mode": cfg.mode,
+        "mode": cfg.scenario.mode,
         "sampling": cfg.sampling,
         "out": None if result.out is None else str(result.out),
         "energy_J": {

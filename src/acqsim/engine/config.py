@@ -29,9 +29,13 @@ class EngineConfig:
     """Everything a trial needs, derived once from a scenario (SI).
 
     The scenario's own values (mode, geometry, thresholds, reset cost) are
-    read through it (the properties below); the config holds only what is
-    derived: the transmit power (eq. 7), the link budget, the noise models,
-    the skip radius and the field's duration and sample count.
+    read from :attr:`scenario` under the scenario's names, SI (e.g.
+    ``cfg.scenario.divergence``, ``cfg.scenario.snr_threshold``,
+    ``cfg.scenario.window_samples``); the config holds only what is derived:
+    the transmit power (eq. 7), the link budget, the noise models, the skip
+    radius and the field's duration and sample count. :meth:`parameters`
+    writes both under the log metadata's names (unit-suffixed, e.g.
+    ``divergence_rad``).
     """
 
     scenario: Scenario
@@ -154,82 +158,6 @@ class EngineConfig:
             force_theta=None if force_receiver is None else float(force_receiver[1]),
         )
 
-    # -- the scenario's own values, SI (read through, not copied)
-    @property
-    def mode(self) -> str:
-        """``scan-stare`` or ``dual-scan``."""
-        return self.scenario.mode
-
-    @property
-    def averaging(self) -> str:
-        """``sliding`` or ``block`` window averaging of the SNR."""
-        return self.scenario.snr_averaging
-
-    @property
-    def sample_rate_Hz(self) -> float:
-        """Detector sample rate f_s (Hz)."""
-        return self.scenario.sample_rate_Hz
-
-    @property
-    def window(self) -> int:
-        """N, samples per averaging window (T_stat f_s)."""
-        return self.scenario.window_samples
-
-    @property
-    def threshold(self) -> float:
-        """Q-bar, linear (-)."""
-        return self.scenario.snr_threshold
-
-    @property
-    def omega(self) -> float:
-        """Divergence omega (rad)."""
-        return self.scenario.divergence
-
-    @property
-    def sigma(self) -> float:
-        """Per-axis jitter std sigma (rad)."""
-        return self.scenario.vibration_std
-
-    @property
-    def kappa(self) -> float:
-        """Rayleigh parameter of the pointing error (rad), eq. (8)."""
-        return self.scenario.kappa
-
-    @property
-    def pitch(self) -> float:
-        """Spiral pitch d (rad)."""
-        return self.scenario.pitch
-
-    @property
-    def speed(self) -> float:
-        """Scan speed v along the path (rad/s)."""
-        return self.scenario.speed
-
-    @property
-    def fou(self) -> float:
-        """Field of uncertainty U (rad)."""
-        return self.scenario.fou
-
-    @property
-    def reset_energy_J(self) -> float:
-        """E_a per terminal and reset (J)."""
-        return self.scenario.reset_energy_J
-
-    @property
-    def reset_duration_s(self) -> float:
-        """t_a (s)."""
-        return self.scenario.reset_duration_s
-
-    @property
-    def p_v(self) -> float:
-        """P_V, probability that the line of sight is in the detector's FOV."""
-        return self.scenario.field_detection_probability
-
-    @property
-    def redraw(self) -> bool:
-        """Whether each field draws a new pointing error."""
-        return self.scenario.redraw_each_field
-
     @property
     def links(self) -> tuple[Terminal, ...]:
         """The links, each named by its scanning terminal: (1,) in scan-stare, (1, 2) in dual-scan.
@@ -237,30 +165,33 @@ class EngineConfig:
         Link ``k``'s beam is detected by ``k.partner()``; the tuple is also the
         set of terminals that transmit and pay for resets.
         """
-        return (Terminal.ONE,) if self.mode == "scan-stare" else (Terminal.ONE, Terminal.TWO)
+        return (
+            (Terminal.ONE,) if self.scenario.mode == "scan-stare" else (Terminal.ONE, Terminal.TWO)
+        )
 
     def parameters(self) -> dict[str, Any]:
         """Derived model parameters for the log metadata (SI)."""
+        sc = self.scenario
         return {
-            "mode": self.mode,
+            "mode": sc.mode,
             "sampling": self.sampling,
-            "averaging": self.averaging,
+            "averaging": sc.snr_averaging,
             "transmit_power_W": self.transmit_power_W,
-            "pitch_rad": self.pitch,
-            "coverage_factor": self.scenario.coverage,
-            "fou_rad": self.fou,
-            "kappa_rad": self.kappa,
-            "divergence_rad": self.omega,
-            "vibration_std_rad": self.sigma,
-            "speed_rad_per_s": self.speed,
-            "epsilon": self.scenario.epsilon,
+            "pitch_rad": sc.pitch,
+            "coverage_factor": sc.coverage,
+            "fou_rad": sc.fou,
+            "kappa_rad": sc.kappa,
+            "divergence_rad": sc.divergence,
+            "vibration_std_rad": sc.vibration_std,
+            "speed_rad_per_s": sc.speed,
+            "epsilon": sc.epsilon,
             "field_duration_s": self.field_duration_s,
-            "window_samples": self.window,
-            "sample_rate_Hz": self.sample_rate_Hz,
-            "snr_threshold": self.threshold,
-            "reset_energy_J": self.reset_energy_J,
-            "reset_duration_s": self.reset_duration_s,
-            "field_detection_probability": self.p_v,
+            "window_samples": sc.window_samples,
+            "sample_rate_Hz": sc.sample_rate_Hz,
+            "snr_threshold": sc.snr_threshold,
+            "reset_energy_J": sc.reset_energy_J,
+            "reset_duration_s": sc.reset_duration_s,
+            "field_detection_probability": sc.field_detection_probability,
             "skip_radius_rad": self.skip.radius,
             "skip_miss_per_stretch": self.skip.miss_per_stretch,
             "skip_method": self.skip.method,

@@ -71,21 +71,22 @@ class LinkField:
 
     def __init__(self, cfg: EngineConfig, trial: int, fld: int, link: int) -> None:
         self.cfg = cfg
+        sc = cfg.scenario
         self.link = Terminal(link)
         self.detector_terminal = self.link.partner()
-        point_field = fld if cfg.redraw else 0
-        rho, theta = pointing_draw(cfg.seed, trial, point_field, link, *cfg.scenario.pointing_error)
+        point_field = fld if sc.redraw_each_field else 0
+        rho, theta = pointing_draw(cfg.seed, trial, point_field, link, *sc.pointing_error)
         if cfg.force_rho is not None and cfg.force_theta is not None:
             rho, theta = cfg.force_rho, cfg.force_theta
         self.rho, self.theta = rho, theta
-        self.in_fov = fov_draw(cfg.seed, trial, fld, link, cfg.p_v)
+        self.in_fov = fov_draw(cfg.seed, trial, fld, link, sc.field_detection_probability)
         self.rx, self.ry = rho * math.cos(theta), rho * math.sin(theta)
         self.sx = field_stream(cfg.seed, trial, fld, link, StreamKind.VIBRATION_X)
         self.sy = field_stream(cfg.seed, trial, fld, link, StreamKind.VIBRATION_Y)
         self.st = field_stream(cfg.seed, trial, fld, link, StreamKind.TURBULENCE)
         self._st_y: BlockStream | None = None  # lane of the Y factor, made on first use
         radius = max(cfg.skip.radius, 1e-12)
-        self.passes = passes.find_passes(rho, theta, cfg.pitch, cfg.speed, cfg.fou, radius)
+        self.passes = passes.find_passes(rho, theta, sc.pitch, sc.speed, sc.fou, radius)
         self.pieces = self._pieces()
         self.next_piece = 0
         self.current: StretchResult | None = None
@@ -97,22 +98,23 @@ class LinkField:
     # -- which window ends to evaluate
     def _pieces(self) -> list[tuple[int, int]]:
         cfg = self.cfg
-        n = cfg.window
-        fs = cfg.sample_rate_Hz
+        sc = cfg.scenario
+        n = sc.window_samples
+        fs = sc.sample_rate_Hz
         last = cfg.field_samples - 1
-        if cfg.averaging == "block":
+        if sc.snr_averaging == "block":
             last = (cfg.field_samples // n) * n - 1  # end of the last complete block
             if last < n - 1:
                 return []
         ranges: list[tuple[int, int]] = []
         if cfg.sampling == "full":
-            ranges = [(n - 1 if cfg.averaging == "block" else 0, last)]
+            ranges = [(n - 1 if sc.snr_averaging == "block" else 0, last)]
         else:
             margin = cfg.skip.cover_step_samples + 1
             for p in self.passes:
                 a = math.ceil(p.t_enter * fs) - 1
                 b = math.floor(p.t_exit * fs) + 1
-                if cfg.averaging == "sliding":
+                if sc.snr_averaging == "sliding":
                     lo, hi = a - margin, b + n - 1 + margin
                 else:
                     # blocks whose samples meet [a, b]
@@ -126,7 +128,7 @@ class LinkField:
                 else:
                     ranges.append((lo, hi))
         pieces: list[tuple[int, int]] = []
-        step = PIECE if cfg.averaging == "sliding" else max(1, PIECE // n) * n
+        step = PIECE if sc.snr_averaging == "sliding" else max(1, PIECE // n) * n
         for lo, hi in ranges:
             start = lo
             while start <= hi:
@@ -159,19 +161,20 @@ class LinkField:
         ends at the crossing.
         """
         cfg = self.cfg
-        n = cfg.window
+        sc = cfg.scenario
+        n = sc.window_samples
         s0 = e0 - n + 1
         first = max(s0, 0)
-        step = 1 if cfg.averaging == "sliding" else n
+        step = 1 if sc.snr_averaging == "sliding" else n
         windows = (e1 - e0) // step + 1
         csum = np.empty(e1 - s0 + 2)
         csum[: first - s0 + 1] = 0.0
         averages = np.empty(windows)
         pos, k, crossing = first - s0, 0, -1
-        fs, turb = cfg.sample_rate_Hz, cfg.turbulence
+        fs, turb = sc.sample_rate_Hz, cfg.turbulence
         nc = turb.interval_samples if turb.scintillating else 1 << 62
         const = np.full(1, turb.scale)
-        coef = cfg.budget.gain_exponent(cfg.omega)
+        coef = cfg.budget.gain_exponent(sc.divergence)
         peak = cfg.peak_gain
         per_gain = cfg.snr_per_gain
         a = first
@@ -183,7 +186,7 @@ class LinkField:
         while a <= e1:
             b = min(e1 + 1, (a // chunk + 1) * chunk)
             k0, k1 = a // node, (b - 1) // node + 1
-            nodes = (node, k0, basis, spiral.position_nodes(k0, k1, fs, cfg.pitch, cfg.speed, node))
+            nodes = (node, k0, basis, spiral.position_nodes(k0, k1, fs, sc.pitch, sc.speed, node))
             x = buf[: b - a]
             jitter = vib.window(self.sx, self.sy, a, b)
             kernel.positions_exponent(a, b - a, nodes, jitter, self.rx, self.ry, coef, x)
@@ -207,14 +210,14 @@ class LinkField:
                 k,
                 n,
                 step,
-                cfg.threshold,
+                sc.snr_threshold,
             )
             pos += b - a
             a = b
             if hit >= 0:
                 crossing = e0 + hit * step
                 break
-            if k and averages[k - 1] >= kernel.NEAR_FRACTION * cfg.threshold:
+            if k and averages[k - 1] >= kernel.NEAR_FRACTION * sc.snr_threshold:
                 # near the threshold: short chunks, so little is generated past a crossing
                 chunk = kernel.CHUNK_NEAR
         return StretchResult(
@@ -234,11 +237,12 @@ class LinkField:
     def evaluate_reference(self, e0: int, e1: int) -> StretchResult:
         """The NumPy reference of :meth:`evaluate`: every sample and window of the piece."""
         cfg = self.cfg
-        n = cfg.window
+        sc = cfg.scenario
+        n = sc.window_samples
         s0 = e0 - n + 1  # first sample of the first window (may be < 0: before the field)
         first = max(s0, 0)
         count = e1 + 1 - first
-        x, y = spiral.sample_positions(first, e1 + 1, cfg.sample_rate_Hz, cfg.pitch, cfg.speed)
+        x, y = spiral.sample_positions(first, e1 + 1, sc.sample_rate_Hz, sc.pitch, sc.speed)
         jx, jy = cfg.vibration.window(self.sx, self.sy, first, e1 + 1)
         # phi^2 = |nominal + jitter - receiver|^2, in place in x
         x += jx
@@ -248,7 +252,7 @@ class LinkField:
         y -= self.ry
         np.square(y, out=y)
         x += y
-        h_t = cfg.budget.gain_sq(x, cfg.omega, out=x)
+        h_t = cfg.budget.gain_sq(x, sc.divergence, out=x)
         if cfg.turbulence.scintillating:
             h_c: NDArray[np.float64] | float = cfg.turbulence.window(self.st, first, e1 + 1)
         else:
@@ -257,14 +261,14 @@ class LinkField:
         csum = np.empty(e1 - s0 + 2)
         csum[: first - s0 + 1] = 0.0  # samples before the field contribute nothing
         np.cumsum(snr, out=csum[first - s0 + 1 :])
-        if cfg.averaging == "sliding":
+        if sc.snr_averaging == "sliding":
             step = 1
             averages = csum[n:] - csum[:-n]
         else:
             step = n
             averages = csum[n::n] - csum[:-n:n]
         averages *= 1.0 / n
-        hit = np.flatnonzero(averages >= cfg.threshold)
+        hit = np.flatnonzero(averages >= sc.snr_threshold)
         crossing = e0 + int(hit[0]) * step if hit.size else None
         return StretchResult(e0, e1, step, averages, crossing, int(count))
 
@@ -295,7 +299,7 @@ class LinkField:
         rec.emit_link(
             self,
             "window",
-            t=float(res.end(i)) / self.cfg.sample_rate_Hz,
+            t=float(res.end(i)) / self.cfg.scenario.sample_rate_Hz,
             window_snr=float(avg[i]),
             snr_ok=ok,
             samples=res.samples,

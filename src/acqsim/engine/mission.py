@@ -80,7 +80,7 @@ class Recorder:
     def reset(self) -> None:
         """A reset manoeuvre: book E_a per scanning terminal."""
         for k in self.scanning:
-            self._base[k] += self.cfg.reset_energy_J
+            self._base[k] += self.cfg.scenario.reset_energy_J
 
     def terminal_energy(self, terminal: int, t: float) -> float:
         """Energy of ``terminal`` at time ``t`` (J)."""
@@ -117,7 +117,7 @@ class Recorder:
         )
         self.out.emit(
             trial=self.trial,
-            mode=self.cfg.mode,
+            mode=self.cfg.scenario.mode,
             terminal=int(terminal),
             field=self.field,
             event=event,
@@ -135,7 +135,7 @@ class Recorder:
 
 def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: simpy.Event) -> Any:
     """Jump from stretch to stretch; fire ``acquired`` at the first valid crossing."""
-    fs = lf.cfg.sample_rate_Hz
+    fs = lf.cfg.scenario.sample_rate_Hz
     t0 = env.now
     try:
         while lf.next_piece < len(lf.pieces):
@@ -192,7 +192,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
         t_end = env.now
         elapsed = t_end - rec.t0
         winner: LinkField | None = acquired.value if acquired.triggered else None
-        upto = int(math.floor(elapsed * cfg.sample_rate_Hz + 1e-9))
+        upto = int(math.floor(elapsed * cfg.scenario.sample_rate_Hz + 1e-9))
         for lf, proc in zip(links, procs, strict=True):
             if proc.is_alive:
                 proc.interrupt()
@@ -204,7 +204,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
         for lf in links:
             lf.finish_snr_test()
             samples += lf.samples
-            if lf.rho <= cfg.fou:
+            if lf.rho <= cfg.scenario.fou:
                 fov_fields += 1
                 fov_ok += int(lf.snr_ok)
         rec.end_field(t_end)
@@ -221,7 +221,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
             )
         if winner is not None:
             rec.emit(winner.detector_terminal, "acquired", t_end, link=int(winner.link))
-        hopeless = not cfg.redraw and all(not lf.pieces for lf in links)
+        hopeless = not cfg.scenario.redraw_each_field and all(not lf.pieces for lf in links)
         # a persistent pointing error outside every stretch is never found
         if winner is not None or hopeless or fld + 1 >= cfg.max_fields:
             energies = rec.terminal_energies()
@@ -240,8 +240,8 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
             )
         for k in cfg.links:
             rec.emit(k, "reset_start", env.now)
-        if cfg.reset_duration_s > 0:
-            yield env.timeout(cfg.reset_duration_s)
+        if cfg.scenario.reset_duration_s > 0:
+            yield env.timeout(cfg.scenario.reset_duration_s)
         rec.reset()
         for k in cfg.links:
             rec.emit(k, "reset_end", env.now)

@@ -366,7 +366,7 @@ def run(
                     seed,
                     a,
                     b,
-                    cfg.fou,
+                    cfg.scenario.fou,
                     scenario_toml=scenario.to_toml(),
                     sampling=sampling,
                     digest=listed.get(name),
