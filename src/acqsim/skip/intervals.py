@@ -416,14 +416,7 @@ def interval_bound(
         :func:`interval_pair_correlations` (pair bound on an interval's mean gain).
     """
     law = TurbulenceLaw(turbulence[0], turbulence[1], int(interval_samples))
-    window = CoverWindow(
-        kp=peak_over_threshold,
-        omega=omega,
-        sigma=sigma,
-        m_len=window_samples,
-        theta=threshold_fraction,
-        turb=law,
-    )
+    window = CoverWindow(peak_over_threshold, omega, sigma, window_samples, threshold_fraction, law)
     return IntervalBound(
         window,
         jitter_gain=jitter_gain,

@@ -209,12 +209,7 @@ def class_moment_bound(
     """
     turb = None if turbulence is None else TurbulenceLaw(turbulence[0], turbulence[1], 1)
     window = CoverWindow(
-        kp=peak_over_threshold,
-        omega=omega,
-        sigma=sigma,
-        m_len=window_samples,
-        theta=threshold_fraction,
-        turb=turb,
+        peak_over_threshold, omega, sigma, window_samples, threshold_fraction, turb
     )
     return math.exp(
         log_moment_class_bound(

@@ -33,6 +33,7 @@ __all__ = [
     "band_plan",
     "peak_response_squared",
     "upper_share",
+    "window_range",
 ]
 
 #: Frequency ratio between adjacent bands of the multi-rate generator.
@@ -101,6 +102,14 @@ def peak_response_squared(taps: NDArray[np.float64], points: int) -> NDArray[np.
     factor = 1.0 / (1.0 - math.pi * (m - 1) / n)
     result: NDArray[np.float64] = grid.max(axis=0) * factor
     return result
+
+
+def window_range(n0: int, n1: int) -> tuple[int, int]:
+    """``(n0, n1)`` as ints, checked ``0 <= n0 <= n1`` (both generators' windows)."""
+    n0, n1 = int(n0), int(n1)
+    if not 0 <= n0 <= n1:
+        raise ValueError(f"VibrationModel.window: need 0 <= n0 <= n1, got {n0}, {n1}")
+    return n0, n1
 
 
 class MultirateBand:
@@ -272,14 +281,9 @@ class MultirateJitter:
 
     Parameters
     ----------
-    std_rad : float
-        Per-axis standard deviation σ (rad), >= 0.
-    bandwidth_Hz : float
-        Band edge ``B`` (Hz).
-    sample_rate_Hz : float
-        Detector sample rate ``f_s`` (Hz).
-    psd : (array_like, array_like) or None
-        One-sided PSD shape ``(frequency_Hz, psd_rad2_per_Hz)``; None: flat up to ``B``.
+    std_rad, bandwidth_Hz, sample_rate_Hz, psd
+        σ (rad), ``B`` (Hz), ``f_s`` (Hz) and the PSD shape (or None), as for
+        :func:`acqsim.physics.vibration.VibrationModel`.
     lowest_Hz : float
         The PSD's lowest frequency of detail below ``B`` (Hz,
         :func:`acqsim.physics.vibration.psd.lowest_detail_Hz`).
@@ -407,9 +411,7 @@ class MultirateJitter:
         Band ``b`` of an axis draws from lane ``b.lane`` of the axis's stream.
         See :meth:`acqsim.physics.vibration.JitterGenerator.window`.
         """
-        n0, n1 = int(n0), int(n1)
-        if not 0 <= n0 <= n1:
-            raise ValueError(f"VibrationModel.window: need 0 <= n0 <= n1, got {n0}, {n1}")
+        n0, n1 = window_range(n0, n1)
         if n1 == n0 or self.std_rad == 0.0:
             return np.zeros(n1 - n0), np.zeros(n1 - n0)
         axes = []

@@ -63,7 +63,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
-from acqsim.physics.vibration.multirate import peak_response_squared
+from acqsim.physics.vibration.multirate import peak_response_squared, window_range
 from acqsim.physics.vibration.psd import check_psd
 from acqsim.streams import BlockStream
 
@@ -73,19 +73,14 @@ __all__ = ["PolyphaseJitter"]
 class PolyphaseJitter:
     """Two jitter axes from one polyphase upsampling FIR (module notes).
 
-    Built by :func:`acqsim.physics.vibration.VibrationModel`, which checks
-    the inputs and derives ``upsample`` and ``taps_per_phase``.
+    :func:`acqsim.physics.vibration.VibrationModel` checks the inputs, derives
+    ``upsample`` and ``taps_per_phase`` and builds it.
 
     Parameters
     ----------
-    std_rad : float
-        Per-axis standard deviation σ (rad), >= 0.
-    bandwidth_Hz : float
-        Band edge ``B`` (Hz).
-    sample_rate_Hz : float
-        Detector sample rate ``f_s`` (Hz).
-    psd : (array_like, array_like) or None
-        One-sided PSD shape ``(frequency_Hz, psd_rad2_per_Hz)``; None: flat up to ``B``.
+    std_rad, bandwidth_Hz, sample_rate_Hz, psd
+        As for :func:`acqsim.physics.vibration.VibrationModel`: σ (rad), ``B``
+        (Hz), ``f_s`` (Hz), the PSD shape or None (flat).
     upsample : int
         ``L``, detector samples per low-rate number.
     taps_per_phase : int
@@ -212,9 +207,7 @@ class PolyphaseJitter:
 
         See :meth:`acqsim.physics.vibration.JitterGenerator.window`.
         """
-        n0, n1 = int(n0), int(n1)
-        if not 0 <= n0 <= n1:
-            raise ValueError(f"VibrationModel.window: need 0 <= n0 <= n1, got {n0}, {n1}")
+        n0, n1 = window_range(n0, n1)
         if n1 == n0 or self.std_rad == 0.0:
             return np.zeros(n1 - n0), np.zeros(n1 - n0)
         big_l, m, c = self.upsample, self.taps_per_phase, self.chunk
