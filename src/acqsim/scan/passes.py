@@ -393,18 +393,10 @@ def intervals_within(
 
     Parameters
     ----------
-    rho : float
-        Radial offset ρ ≥ 0 of the receiver from the field centre (rad).
-    theta_r : float
-        Polar angle of the receiver (rad).
-    pitch : float
-        Spiral pitch d (rad).
-    speed : float
-        Path speed v of the beam (rad/s).
-    fou : float
-        Half-angle U of the field of uncertainty (rad).
-    radius : float
-        Acquisition radius around the receiver (rad).
+    rho, theta_r, pitch, speed, fou, radius : float
+        The receiver's offset ρ and polar angle θ_r (rad), the pitch d (rad),
+        speed v (rad/s), FOU U (rad) and acquisition radius (rad), as for
+        :func:`find_passes`.
 
     Returns
     -------

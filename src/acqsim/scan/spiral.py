@@ -38,6 +38,7 @@ __all__ = [
     "NODE_SAMPLES",
     "FloatArray",
     "arc_length",
+    "check_field",
     "check_positive",
     "check_rho",
     "distance",
@@ -73,6 +74,15 @@ def check_positive(name: str, value: float) -> float:
     return value
 
 
+def check_field(fou: float, pitch: float, speed: float) -> tuple[float, float, float]:
+    """``(fou, pitch, speed)`` as floats, each checked by :func:`check_positive`."""
+    return (
+        check_positive("fou", fou),
+        check_positive("pitch", pitch),
+        check_positive("speed", speed),
+    )
+
+
 def _non_negative_array(name: str, values: npt.ArrayLike) -> FloatArray:
     arr = np.asarray(values, dtype=np.float64)
     if np.any(arr < 0.0) or not np.all(np.isfinite(arr)):
@@ -83,6 +93,13 @@ def _non_negative_array(name: str, values: npt.ArrayLike) -> FloatArray:
 # --------------------------------------------------------------------------- #
 # arc length and its inverse
 # --------------------------------------------------------------------------- #
+def _scalar_or_array(values: FloatArray) -> float | FloatArray:
+    """A float for a 0-d result (scalar input), else the array itself."""
+    if values.ndim == 0:
+        return float(values)
+    return values
+
+
 def _sigma(theta: FloatArray) -> FloatArray:
     """Return θ·sqrt(1 + θ²) + asinh θ, i.e. 4π·s/d."""
     out: FloatArray = theta * np.sqrt(1.0 + theta * theta) + np.arcsinh(theta)
@@ -154,9 +171,7 @@ def arc_length(theta: npt.ArrayLike, pitch: float) -> float | FloatArray:
     pitch = check_positive("pitch", pitch)
     th = _non_negative_array("theta", theta)
     s = (pitch / _FOUR_PI) * _sigma(th)
-    if s.ndim == 0:
-        return float(s)
-    return s
+    return _scalar_or_array(s)
 
 
 @overload
@@ -187,9 +202,7 @@ def theta_of_arc(s: npt.ArrayLike, pitch: float) -> float | FloatArray:
     pitch = check_positive("pitch", pitch)
     s_arr = _non_negative_array("s", s)
     theta = _theta_of_arc_array(s_arr, pitch)
-    if theta.ndim == 0:
-        return float(theta)
-    return theta
+    return _scalar_or_array(theta)
 
 
 def position(t: npt.ArrayLike, pitch: float, speed: float) -> tuple[FloatArray, FloatArray]:
@@ -264,10 +277,7 @@ def distance(
     r = (pitch / _TWO_PI) * theta
     half = np.sin(0.5 * (theta - float(theta_r)))
     dist = np.sqrt((r - rho) ** 2 + 4.0 * r * rho * half * half)
-    if dist.ndim == 0:
-        return float(dist)
-    out: FloatArray = dist
-    return out
+    return _scalar_or_array(dist)
 
 
 def check_rho(rho: float) -> float:
@@ -296,19 +306,15 @@ def field_duration(fou: float, pitch: float, speed: float) -> float:
     ----------
     fou : float
         Half-angle U of the field of uncertainty (rad).
-    pitch : float
-        Spiral pitch d (rad).
-    speed : float
-        Path speed v of the beam (rad/s).
+    pitch, speed : float
+        Spiral pitch d (rad) and path speed v of the beam (rad/s).
 
     Returns
     -------
     float
         Field duration (s).
     """
-    fou = check_positive("fou", fou)
-    pitch = check_positive("pitch", pitch)
-    speed = check_positive("speed", speed)
+    fou, pitch, speed = check_field(fou, pitch, speed)
     return arc_length(theta_max(fou, pitch), pitch) / speed
 
 
@@ -320,21 +326,15 @@ def field_duration_approx(fou: float, pitch: float, speed: float) -> float:
 
     Parameters
     ----------
-    fou : float
-        Half-angle U of the field of uncertainty (rad).
-    pitch : float
-        Spiral pitch d (rad).
-    speed : float
-        Path speed v of the beam (rad/s).
+    fou, pitch, speed : float
+        U (rad), d (rad) and v (rad/s), as for :func:`field_duration`.
 
     Returns
     -------
     float
         Approximate field duration (s).
     """
-    fou = check_positive("fou", fou)
-    pitch = check_positive("pitch", pitch)
-    speed = check_positive("speed", speed)
+    fou, pitch, speed = check_field(fou, pitch, speed)
     return math.pi * fou * fou / (speed * pitch)
 
 
@@ -344,20 +344,8 @@ def field_duration_relative_error(fou: float, pitch: float, speed: float) -> flo
     The approximation (Archimedean spiral scan, eq. of Fig. 2 / Sec. 3 of the
     seed paper, scan length πρ²/d) omits ``(1/2 + ln 2θ_U)/θ_U²`` of the exact
     length, so the result is negative, of magnitude ~``(d/2πU)²·ln(4πU/d)``.
-
-    Parameters
-    ----------
-    fou : float
-        Half-angle U of the field of uncertainty (rad).
-    pitch : float
-        Spiral pitch d (rad).
-    speed : float
-        Path speed v of the beam (rad/s).
-
-    Returns
-    -------
-    float
-        ``(approx − exact)/exact`` (dimensionless).
+    Takes the parameters of :func:`field_duration` (U and d in rad, v in
+    rad/s) and returns ``(approx − exact)/exact`` (dimensionless).
     """
     exact = field_duration(fou, pitch, speed)
     return (field_duration_approx(fou, pitch, speed) - exact) / exact
@@ -371,7 +359,6 @@ NODE_SAMPLES = 50
 _NODE_BATCH = 64
 
 
-@functools.lru_cache(maxsize=8)
 @functools.lru_cache(maxsize=8)
 def _hermite_basis_cached(g: int) -> FloatArray:
     u = np.arange(g, dtype=np.float64) / g

@@ -203,14 +203,7 @@ def _cover(inputs: SkipBoundInputs, step: int) -> _Cover:
     theta = n / (n + step) if sliding else 1.0
     m_len = n + step if sliding else n
     windows = int(math.ceil(inputs.field_samples / step)) + 2
-    window = CoverWindow(
-        kp=inputs.kp,
-        omega=inputs.omega,
-        sigma=inputs.sigma,
-        m_len=m_len,
-        theta=theta,
-        turb=inputs.turbulence_law,
-    )
+    window = CoverWindow(inputs.kp, inputs.omega, inputs.sigma, m_len, theta, inputs.turbulence_law)
     return _Cover(step, windows, inputs.miss_probability / windows, window)
 
 
