@@ -106,39 +106,15 @@ class EngineConfig:
         )
         budget = link_budget(scenario)
         p_t = design_transmit_power(scenario)
-        omega = scenario.divergence
         t_field = spiral.field_duration(scenario.fou, scenario.pitch, scenario.speed)
-        peak_gain = budget.peak_gain(omega)
+        peak_gain = budget.peak_gain(scenario.divergence)
         snr_per_gain = budget.snr_per_gain(p_t)
         peak_snr = float(snr_per_gain * peak_gain * turb.scale)
-        polyphase = isinstance(vib, PolyphaseJitter)
-        jittered = polyphase and vib.std_rad > 0.0  # the FIR's correlations exist
-        bound_inputs = SkipBoundInputs(
-            peak_snr=peak_snr,
-            snr_threshold=scenario.snr_threshold,
-            omega=omega,
-            sigma=scenario.vibration_std,
-            scintillation=turb.scintillating,
-            window_samples=scenario.window_samples,
-            sample_rate_Hz=fs,
-            gap_duration_s=t_field,
-            averaging=scenario.snr_averaging,
-            miss_probability=miss_probability,
-            vibration_gain=vib.operator_norm(),
-            turbulence=None if shape is None else (shape[0], shape[1], turb.interval_samples),
-            # the class moment bound needs the polyphase FIR's finite memory; the
-            # multi-rate generator (low-frequency spectra) keeps the other bounds
-            jitter_memory_samples=vib.taps_per_phase * vib.upsample if polyphase else None,
-            jitter_split=jitter_splits(vib.taps, vib.taps_per_phase, vib.upsample)
-            if polyphase
-            else (),
-            jitter_pairs=interval_pair_correlations(
-                vib.taps, vib.taps_per_phase, vib.upsample, turb.interval_samples
+        skip = skip_radius(
+            _skip_bound_inputs(
+                scenario, vib, turb, peak_snr, t_field, miss_probability=miss_probability
             )
-            if jittered and turb.scintillating and turb.interval_samples >= 2
-            else (),
         )
-        skip = skip_radius(bound_inputs)
         seed = scenario.resolve_seed(seed)
         return cls(
             scenario=scenario,
@@ -197,3 +173,41 @@ class EngineConfig:
             "skip_method": self.skip.method,
             "seed": self.seed,
         }
+
+
+def _skip_bound_inputs(
+    scenario: Scenario,
+    vib: JitterGenerator,
+    turb: TurbulenceModel,
+    peak_snr: float,
+    field_duration_s: float,
+    *,
+    miss_probability: float,
+) -> SkipBoundInputs:
+    """The skip bound's inputs from the scenario, the noise models and the peak SNR (SI)."""
+    shape = scenario.turbulence_shape
+    polyphase = isinstance(vib, PolyphaseJitter)
+    jittered = polyphase and vib.std_rad > 0.0  # the FIR's correlations exist
+    return SkipBoundInputs(
+        peak_snr=peak_snr,
+        snr_threshold=scenario.snr_threshold,
+        omega=scenario.divergence,
+        sigma=scenario.vibration_std,
+        scintillation=turb.scintillating,
+        window_samples=scenario.window_samples,
+        sample_rate_Hz=scenario.sample_rate_Hz,
+        gap_duration_s=field_duration_s,
+        averaging=scenario.snr_averaging,
+        miss_probability=miss_probability,
+        vibration_gain=vib.operator_norm(),
+        turbulence=None if shape is None else (shape[0], shape[1], turb.interval_samples),
+        # the class moment bound needs the polyphase FIR's finite memory; the
+        # multi-rate generator (low-frequency spectra) keeps the other bounds
+        jitter_memory_samples=vib.taps_per_phase * vib.upsample if polyphase else None,
+        jitter_split=jitter_splits(vib.taps, vib.taps_per_phase, vib.upsample) if polyphase else (),
+        jitter_pairs=interval_pair_correlations(
+            vib.taps, vib.taps_per_phase, vib.upsample, turb.interval_samples
+        )
+        if jittered and turb.scintillating and turb.interval_samples >= 2
+        else (),
+    )
