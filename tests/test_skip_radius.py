@@ -26,9 +26,9 @@ import pytest
 
 from acqsim.engine.config import EngineConfig
 from acqsim.physics.turbulence import TurbulenceModel, gamma_gamma_from_rytov
-from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration import JitterGenerator, VibrationModel
 from acqsim.scenario import load_scenario
-from acqsim.skip.bounds import TurbulenceLaw
+from acqsim.skip.bounds import CoverWindow, TurbulenceLaw
 from acqsim.skip.intervals import (
     LEVELS,
     PAIR_EDGES,
@@ -38,7 +38,7 @@ from acqsim.skip.intervals import (
     sum_log_moments,
 )
 from acqsim.skip.moments import class_moment_bound, jitter_splits
-from acqsim.skip.radius import skip_radius
+from acqsim.skip.radius import SkipBoundInputs, skip_radius
 from acqsim.streams import BlockStream, stream_key
 
 FS = 10_000.0
@@ -50,7 +50,7 @@ KP = 2.5  # peak SNR over Q-bar, as in Table 1 medium (2.54)
 WINDOWS = 1500  # independent windows per distance (disjoint, 2 memory lengths apart)
 
 
-def _models() -> tuple[VibrationModel, TurbulenceModel]:
+def _models() -> tuple[JitterGenerator, TurbulenceModel]:
     vib = VibrationModel(SIGMA, 1000.0, FS)
     turb = TurbulenceModel(1.0, ALPHA, BETA, 1e-3, FS)
     return vib, turb
@@ -166,13 +166,13 @@ def test_table1_radius_and_its_method() -> None:
     skip = cfg.skip
     assert skip.method.startswith("interval bound")
     assert skip.radius <= 58e-6
-    kp = cfg.snr_per_gain * cfg.peak_gain * cfg.turbulence.scale / cfg.threshold
+    kp = cfg.snr_per_gain * cfg.peak_gain * cfg.turbulence.scale / cfg.scenario.snr_threshold
     vib = cfg.vibration
     kw = {
         "peak_over_threshold": kp,
-        "omega": cfg.omega,
-        "sigma": cfg.sigma,
-        "window_samples": cfg.window + skip.cover_step_samples,
+        "omega": cfg.scenario.divergence,
+        "sigma": cfg.scenario.vibration_std,
+        "window_samples": cfg.scenario.window_samples + skip.cover_step_samples,
         "interval_samples": cfg.turbulence.interval_samples,
         "turbulence": (cfg.turbulence.alpha, cfg.turbulence.beta),
         "threshold_fraction": skip.threshold_fraction,
@@ -202,7 +202,7 @@ IV_WINDOW = 200
 IV_WINDOWS = 40_000
 
 
-def _interval_models() -> tuple[VibrationModel, TurbulenceModel]:
+def _interval_models() -> tuple[JitterGenerator, TurbulenceModel]:
     return VibrationModel(SIGMA, 1000.0, FS), TurbulenceModel(1.0, ALPHA, BETA, 2e-3, FS)
 
 
@@ -230,14 +230,17 @@ def _interval_bound(theta: float, pairs: bool = True) -> IntervalBound:
     vib, turb = _interval_models()
     nc = turb.interval_samples
     pc = interval_pair_correlations(vib.taps, vib.taps_per_phase, vib.upsample, nc)
-    return IntervalBound(
-        pair_correlations=pc if pairs else (),
+    window = CoverWindow(
         kp=1.0,
         omega=OMEGA,
         sigma=SIGMA,
         m_len=IV_WINDOW,
         theta=theta,
         turb=TurbulenceLaw(ALPHA, BETA, turb.interval_samples),
+    )
+    return IntervalBound(
+        window,
+        pair_correlations=pc if pairs else (),
         jitter_gain=vib.operator_norm(),
         jitter_memory=vib.taps_per_phase * vib.upsample,
     )
@@ -390,15 +393,17 @@ def test_interval_bound_decreases_with_distance() -> None:
 def test_noiseless_radius_is_the_deterministic_envelope() -> None:
     """Without jitter or scintillation the radius is exact: omega sqrt(ln(K/Q)/2)."""
     r = skip_radius(
-        peak_snr=40.0,
-        snr_threshold=10.0,
-        omega=OMEGA,
-        sigma=0.0,
-        scintillation=False,
-        window_samples=100,
-        sample_rate_Hz=FS,
-        gap_duration_s=10.0,
-        averaging="sliding",
+        SkipBoundInputs(
+            peak_snr=40.0,
+            snr_threshold=10.0,
+            omega=OMEGA,
+            sigma=0.0,
+            scintillation=False,
+            window_samples=100,
+            sample_rate_Hz=FS,
+            gap_duration_s=10.0,
+            averaging="sliding",
+        )
     )
     assert r.exact and r.miss_per_stretch == 0.0
     exact = OMEGA * math.sqrt(math.log(4.0) / 2.0)

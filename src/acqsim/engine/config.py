@@ -9,13 +9,15 @@ from typing import Any
 from acqsim.engine.kernel import KERNELS, default_kernel
 from acqsim.physics.channel import LinkBudget
 from acqsim.physics.turbulence import TurbulenceModel
-from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration import JitterGenerator, VibrationModel
+from acqsim.physics.vibration.polyphase import PolyphaseJitter
 from acqsim.physics.vibration.psd import from_psd_file
 from acqsim.scan import spiral
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
 from acqsim.skip.intervals import interval_pair_correlations
 from acqsim.skip.moments import jitter_splits
-from acqsim.skip.radius import SkipRadius, skip_radius
+from acqsim.skip.radius import SkipBoundInputs, SkipRadius, skip_radius
+from acqsim.streams import Terminal
 
 __all__ = ["SAMPLING_MODES", "EngineConfig"]
 
@@ -27,9 +29,13 @@ class EngineConfig:
     """Everything a trial needs, derived once from a scenario (SI).
 
     The scenario's own values (mode, geometry, thresholds, reset cost) are
-    read through it (the properties below); the config holds only what is
-    derived: the transmit power (eq. 7), the link budget, the noise models,
-    the skip radius and the field's duration and sample count.
+    read from :attr:`scenario` under the scenario's names, SI (e.g.
+    ``cfg.scenario.divergence``, ``cfg.scenario.snr_threshold``,
+    ``cfg.scenario.window_samples``); the config holds only what is derived:
+    the transmit power (eq. 7), the link budget, the noise models, the skip
+    radius and the field's duration and sample count. :meth:`parameters`
+    writes both under the log metadata's names (unit-suffixed, e.g.
+    ``divergence_rad``).
     """
 
     scenario: Scenario
@@ -38,7 +44,7 @@ class EngineConfig:
     kernel: str
     transmit_power_W: float
     budget: LinkBudget
-    vibration: VibrationModel
+    vibration: JitterGenerator
     turbulence: TurbulenceModel
     skip: SkipRadius
     field_duration_s: float
@@ -100,37 +106,14 @@ class EngineConfig:
         )
         budget = link_budget(scenario)
         p_t = design_transmit_power(scenario)
-        omega = scenario.divergence
         t_field = spiral.field_duration(scenario.fou, scenario.pitch, scenario.speed)
-        peak_gain = budget.peak_gain(omega)
+        peak_gain = budget.peak_gain(scenario.divergence)
         snr_per_gain = budget.snr_per_gain(p_t)
         peak_snr = float(snr_per_gain * peak_gain * turb.scale)
-        polyphase = vib.method == "polyphase"
-        jittered = polyphase and vib.std_rad > 0.0  # the FIR's correlations exist
         skip = skip_radius(
-            peak_snr=peak_snr,
-            snr_threshold=scenario.snr_threshold,
-            omega=omega,
-            sigma=scenario.vibration_std,
-            scintillation=turb.scintillating,
-            window_samples=scenario.window_samples,
-            sample_rate_Hz=fs,
-            gap_duration_s=t_field,
-            averaging=scenario.snr_averaging,
-            miss_probability=miss_probability,
-            vibration_gain=vib.operator_norm(),
-            turbulence=None if shape is None else (shape[0], shape[1], turb.interval_samples),
-            # the class moment bound needs the polyphase FIR's finite memory; the
-            # multi-rate generator (low-frequency spectra) keeps the other bounds
-            jitter_memory_samples=vib.taps_per_phase * vib.upsample if polyphase else None,
-            jitter_split=jitter_splits(vib.taps, vib.taps_per_phase, vib.upsample)
-            if polyphase
-            else (),
-            jitter_pairs=interval_pair_correlations(
-                vib.taps, vib.taps_per_phase, vib.upsample, turb.interval_samples
+            _skip_bound_inputs(
+                scenario, vib, turb, peak_snr, t_field, miss_probability=miss_probability
             )
-            if jittered and turb.scintillating and turb.interval_samples >= 2
-            else (),
         )
         seed = scenario.resolve_seed(seed)
         return cls(
@@ -151,111 +134,80 @@ class EngineConfig:
             force_theta=None if force_receiver is None else float(force_receiver[1]),
         )
 
-    # -- the scenario's own values, SI (read through, not copied)
     @property
-    def mode(self) -> str:
-        """``scan-stare`` or ``dual-scan``."""
-        return self.scenario.mode
+    def links(self) -> tuple[Terminal, ...]:
+        """The links, each named by its scanning terminal: (1,) in scan-stare, (1, 2) in dual-scan.
 
-    @property
-    def averaging(self) -> str:
-        """``sliding`` or ``block`` window averaging of the SNR."""
-        return self.scenario.snr_averaging
-
-    @property
-    def sample_rate_Hz(self) -> float:
-        """Detector sample rate f_s (Hz)."""
-        return self.scenario.sample_rate_Hz
-
-    @property
-    def window(self) -> int:
-        """N, samples per averaging window (T_stat f_s)."""
-        return self.scenario.window_samples
-
-    @property
-    def threshold(self) -> float:
-        """Q-bar, linear (-)."""
-        return self.scenario.snr_threshold
-
-    @property
-    def omega(self) -> float:
-        """Divergence omega (rad)."""
-        return self.scenario.divergence
-
-    @property
-    def sigma(self) -> float:
-        """Per-axis jitter std sigma (rad)."""
-        return self.scenario.vibration_std
-
-    @property
-    def kappa(self) -> float:
-        """Rayleigh parameter of the pointing error (rad), eq. (8)."""
-        return self.scenario.kappa
-
-    @property
-    def pitch(self) -> float:
-        """Spiral pitch d (rad)."""
-        return self.scenario.pitch
-
-    @property
-    def speed(self) -> float:
-        """Scan speed v along the path (rad/s)."""
-        return self.scenario.speed
-
-    @property
-    def fou(self) -> float:
-        """Field of uncertainty U (rad)."""
-        return self.scenario.fou
-
-    @property
-    def reset_energy_J(self) -> float:
-        """E_a per terminal and reset (J)."""
-        return self.scenario.reset_energy_J
-
-    @property
-    def reset_duration_s(self) -> float:
-        """t_a (s)."""
-        return self.scenario.reset_duration_s
-
-    @property
-    def p_v(self) -> float:
-        """P_V, probability that the line of sight is in the detector's FOV."""
-        return self.scenario.field_detection_probability
-
-    @property
-    def redraw(self) -> bool:
-        """Whether each field draws a new pointing error."""
-        return self.scenario.redraw_each_field
-
-    @property
-    def links(self) -> tuple[int, ...]:
-        """Scanning terminals: (1,) in scan-stare, (1, 2) in dual-scan."""
-        return (1,) if self.mode == "scan-stare" else (1, 2)
+        Link ``k``'s beam is detected by ``k.partner()``; the tuple is also the
+        set of terminals that transmit and pay for resets.
+        """
+        return (
+            (Terminal.ONE,) if self.scenario.mode == "scan-stare" else (Terminal.ONE, Terminal.TWO)
+        )
 
     def parameters(self) -> dict[str, Any]:
         """Derived model parameters for the log metadata (SI)."""
+        sc = self.scenario
         return {
-            "mode": self.mode,
+            "mode": sc.mode,
             "sampling": self.sampling,
-            "averaging": self.averaging,
+            "averaging": sc.snr_averaging,
             "transmit_power_W": self.transmit_power_W,
-            "pitch_rad": self.pitch,
-            "coverage_factor": self.scenario.coverage,
-            "fou_rad": self.fou,
-            "kappa_rad": self.kappa,
-            "divergence_rad": self.omega,
-            "vibration_std_rad": self.sigma,
-            "speed_rad_per_s": self.speed,
-            "epsilon": self.scenario.epsilon,
+            "pitch_rad": sc.pitch,
+            "coverage_factor": sc.coverage,
+            "fou_rad": sc.fou,
+            "kappa_rad": sc.kappa,
+            "divergence_rad": sc.divergence,
+            "vibration_std_rad": sc.vibration_std,
+            "speed_rad_per_s": sc.speed,
+            "epsilon": sc.epsilon,
             "field_duration_s": self.field_duration_s,
-            "window_samples": self.window,
-            "sample_rate_Hz": self.sample_rate_Hz,
-            "snr_threshold": self.threshold,
-            "reset_energy_J": self.reset_energy_J,
-            "reset_duration_s": self.reset_duration_s,
-            "field_detection_probability": self.p_v,
+            "window_samples": sc.window_samples,
+            "sample_rate_Hz": sc.sample_rate_Hz,
+            "snr_threshold": sc.snr_threshold,
+            "reset_energy_J": sc.reset_energy_J,
+            "reset_duration_s": sc.reset_duration_s,
+            "field_detection_probability": sc.field_detection_probability,
             "skip_radius_rad": self.skip.radius,
             "skip_miss_per_stretch": self.skip.miss_per_stretch,
             "skip_method": self.skip.method,
             "seed": self.seed,
         }
+
+
+def _skip_bound_inputs(
+    scenario: Scenario,
+    vib: JitterGenerator,
+    turb: TurbulenceModel,
+    peak_snr: float,
+    field_duration_s: float,
+    *,
+    miss_probability: float,
+) -> SkipBoundInputs:
+    """The skip bound's inputs from the scenario, the noise models and the peak SNR (SI)."""
+    shape = scenario.turbulence_shape
+    polyphase = isinstance(vib, PolyphaseJitter)
+    jittered = polyphase and vib.std_rad > 0.0  # the FIR's correlations exist
+    return SkipBoundInputs(
+        peak_snr=peak_snr,
+        snr_threshold=scenario.snr_threshold,
+        omega=scenario.divergence,
+        sigma=scenario.vibration_std,
+        scintillation=turb.scintillating,
+        window_samples=scenario.window_samples,
+        sample_rate_Hz=scenario.sample_rate_Hz,
+        gap_duration_s=field_duration_s,
+        averaging=scenario.snr_averaging,
+        miss_probability=miss_probability,
+        vibration_gain=vib.operator_norm(),
+        turbulence=None if shape is None else (shape[0], shape[1], turb.interval_samples),
+        # the class moment bound needs the polyphase FIR's finite memory; the
+        # multi-rate generator (low-frequency spectra) keeps the other bounds
+        jitter_memory_samples=vib.taps_per_phase * vib.upsample if polyphase else None,
+        jitter_split=jitter_splits(vib.taps, vib.taps_per_phase, vib.upsample) if polyphase else (),
+        jitter_pairs=interval_pair_correlations(
+            vib.taps, vib.taps_per_phase, vib.upsample, turb.interval_samples
+        )
+        if jittered and turb.scintillating and turb.interval_samples >= 2
+        else (),
+    )

@@ -13,7 +13,7 @@ from acqsim.engine import kernel
 from acqsim.engine.config import EngineConfig
 from acqsim.physics.pointing import pointing_draw
 from acqsim.scan import passes, spiral
-from acqsim.streams import BlockStream, fov_draw, stream_key
+from acqsim.streams import BlockStream, StreamKind, Terminal, field_stream, fov_draw
 
 
 class LinkRecorder(Protocol):
@@ -27,8 +27,6 @@ __all__ = ["PIECE", "LinkField", "LinkRecorder", "StretchResult"]
 
 # window ends evaluated per piece of a stretch (bounds memory; full mode uses it too)
 PIECE = 1 << 18
-
-_KIND_VIB_X, _KIND_VIB_Y, _KIND_TURB = 0, 1, 2
 
 
 @dataclass
@@ -52,25 +50,43 @@ class StretchResult:
 
 
 class LinkField:
-    """One link (scanning terminal -> partner's detector) during one field."""
+    """One link during one field: the scanning terminal's beam at its partner's detector.
+
+    Parameters
+    ----------
+    cfg : EngineConfig
+        The trial's configuration.
+    trial, fld : int
+        Trial and field indices.
+    link : Terminal or int
+        The link, named by its scanning terminal (1 or 2).
+
+    Attributes
+    ----------
+    link : Terminal
+        The scanning terminal (the link's name in the log's ``link`` column).
+    detector_terminal : Terminal
+        Its partner, whose detector sees the beam (the rows' ``terminal``).
+    """
 
     def __init__(self, cfg: EngineConfig, trial: int, fld: int, link: int) -> None:
         self.cfg = cfg
-        self.link = link
-        self.detector_terminal = 3 - link
-        point_field = fld if cfg.redraw else 0
-        rho, theta = pointing_draw(cfg.seed, trial, point_field, link, *cfg.scenario.pointing_error)
+        sc = cfg.scenario
+        self.link = Terminal(link)
+        self.detector_terminal = self.link.partner()
+        point_field = fld if sc.redraw_each_field else 0
+        rho, theta = pointing_draw(cfg.seed, trial, point_field, link, *sc.pointing_error)
         if cfg.force_rho is not None and cfg.force_theta is not None:
             rho, theta = cfg.force_rho, cfg.force_theta
         self.rho, self.theta = rho, theta
-        self.in_fov = fov_draw(cfg.seed, trial, fld, link, cfg.p_v)
+        self.in_fov = fov_draw(cfg.seed, trial, fld, link, sc.field_detection_probability)
         self.rx, self.ry = rho * math.cos(theta), rho * math.sin(theta)
-        self.sx = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_VIB_X))
-        self.sy = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_VIB_Y))
-        self.st = BlockStream(stream_key(cfg.seed, trial, fld, link, _KIND_TURB))
+        self.sx = field_stream(cfg.seed, trial, fld, link, StreamKind.VIBRATION_X)
+        self.sy = field_stream(cfg.seed, trial, fld, link, StreamKind.VIBRATION_Y)
+        self.st = field_stream(cfg.seed, trial, fld, link, StreamKind.TURBULENCE)
         self._st_y: BlockStream | None = None  # lane of the Y factor, made on first use
         radius = max(cfg.skip.radius, 1e-12)
-        self.passes = passes.find_passes(rho, theta, cfg.pitch, cfg.speed, cfg.fou, radius)
+        self.passes = passes.find_passes(rho, theta, sc.pitch, sc.speed, sc.fou, radius)
         self.pieces = self._pieces()
         self.next_piece = 0
         self.current: StretchResult | None = None
@@ -82,22 +98,23 @@ class LinkField:
     # -- which window ends to evaluate
     def _pieces(self) -> list[tuple[int, int]]:
         cfg = self.cfg
-        n = cfg.window
-        fs = cfg.sample_rate_Hz
+        sc = cfg.scenario
+        n = sc.window_samples
+        fs = sc.sample_rate_Hz
         last = cfg.field_samples - 1
-        if cfg.averaging == "block":
+        if sc.snr_averaging == "block":
             last = (cfg.field_samples // n) * n - 1  # end of the last complete block
             if last < n - 1:
                 return []
         ranges: list[tuple[int, int]] = []
         if cfg.sampling == "full":
-            ranges = [(n - 1 if cfg.averaging == "block" else 0, last)]
+            ranges = [(n - 1 if sc.snr_averaging == "block" else 0, last)]
         else:
             margin = cfg.skip.cover_step_samples + 1
             for p in self.passes:
                 a = math.ceil(p.t_enter * fs) - 1
                 b = math.floor(p.t_exit * fs) + 1
-                if cfg.averaging == "sliding":
+                if sc.snr_averaging == "sliding":
                     lo, hi = a - margin, b + n - 1 + margin
                 else:
                     # blocks whose samples meet [a, b]
@@ -111,7 +128,7 @@ class LinkField:
                 else:
                     ranges.append((lo, hi))
         pieces: list[tuple[int, int]] = []
-        step = PIECE if cfg.averaging == "sliding" else max(1, PIECE // n) * n
+        step = PIECE if sc.snr_averaging == "sliding" else max(1, PIECE // n) * n
         for lo, hi in ranges:
             start = lo
             while start <= hi:
@@ -144,19 +161,20 @@ class LinkField:
         ends at the crossing.
         """
         cfg = self.cfg
-        n = cfg.window
+        sc = cfg.scenario
+        n = sc.window_samples
         s0 = e0 - n + 1
         first = max(s0, 0)
-        step = 1 if cfg.averaging == "sliding" else n
+        step = 1 if sc.snr_averaging == "sliding" else n
         windows = (e1 - e0) // step + 1
         csum = np.empty(e1 - s0 + 2)
         csum[: first - s0 + 1] = 0.0
         averages = np.empty(windows)
         pos, k, crossing = first - s0, 0, -1
-        fs, turb = cfg.sample_rate_Hz, cfg.turbulence
+        fs, turb = sc.sample_rate_Hz, cfg.turbulence
         nc = turb.interval_samples if turb.scintillating else 1 << 62
         const = np.full(1, turb.scale)
-        coef = cfg.budget.gain_exponent(cfg.omega)
+        coef = cfg.budget.gain_exponent(sc.divergence)
         peak = cfg.peak_gain
         per_gain = cfg.snr_per_gain
         a = first
@@ -168,7 +186,7 @@ class LinkField:
         while a <= e1:
             b = min(e1 + 1, (a // chunk + 1) * chunk)
             k0, k1 = a // node, (b - 1) // node + 1
-            nodes = (node, k0, basis, spiral.position_nodes(k0, k1, fs, cfg.pitch, cfg.speed, node))
+            nodes = (node, k0, basis, spiral.position_nodes(k0, k1, fs, sc.pitch, sc.speed, node))
             x = buf[: b - a]
             jitter = vib.window(self.sx, self.sy, a, b)
             kernel.positions_exponent(a, b - a, nodes, jitter, self.rx, self.ry, coef, x)
@@ -192,14 +210,14 @@ class LinkField:
                 k,
                 n,
                 step,
-                cfg.threshold,
+                sc.snr_threshold,
             )
             pos += b - a
             a = b
             if hit >= 0:
                 crossing = e0 + hit * step
                 break
-            if k and averages[k - 1] >= kernel.NEAR_FRACTION * cfg.threshold:
+            if k and averages[k - 1] >= kernel.NEAR_FRACTION * sc.snr_threshold:
                 # near the threshold: short chunks, so little is generated past a crossing
                 chunk = kernel.CHUNK_NEAR
         return StretchResult(
@@ -207,27 +225,24 @@ class LinkField:
         )
 
     def _interval_values(self, j0: int, j1: int) -> NDArray[np.float64]:
-        """h_c of coherence intervals j0..j1-1, as :meth:`TurbulenceModel.interval_values`.
+        """h_c of coherence intervals j0..j1-1 (:meth:`TurbulenceModel.interval_values`).
 
-        The same numbers by the same arithmetic (X from the stream's lane, Y
-        from the next lane), but the Y lane's stream is kept between chunks, so
-        its last block is not drawn again for every chunk.
+        The Y lane's stream is kept between chunks, so its last block is not
+        drawn again for every chunk.
         """
-        turb = self.cfg.turbulence
         if self._st_y is None:
             self._st_y = self.st.on_lane(self.st.lane + 1)
-        x = self.st.gammas(turb.alpha, j0, j1)
-        y = self._st_y.gammas(turb.beta, j0, j1)
-        return (turb.scale / (turb.alpha * turb.beta)) * (x * y)
+        return self.cfg.turbulence.interval_values(self.st, j0, j1, y_stream=self._st_y)
 
     def evaluate_reference(self, e0: int, e1: int) -> StretchResult:
         """The NumPy reference of :meth:`evaluate`: every sample and window of the piece."""
         cfg = self.cfg
-        n = cfg.window
+        sc = cfg.scenario
+        n = sc.window_samples
         s0 = e0 - n + 1  # first sample of the first window (may be < 0: before the field)
         first = max(s0, 0)
         count = e1 + 1 - first
-        x, y = spiral.sample_positions(first, e1 + 1, cfg.sample_rate_Hz, cfg.pitch, cfg.speed)
+        x, y = spiral.sample_positions(first, e1 + 1, sc.sample_rate_Hz, sc.pitch, sc.speed)
         jx, jy = cfg.vibration.window(self.sx, self.sy, first, e1 + 1)
         # phi^2 = |nominal + jitter - receiver|^2, in place in x
         x += jx
@@ -237,7 +252,7 @@ class LinkField:
         y -= self.ry
         np.square(y, out=y)
         x += y
-        h_t = cfg.budget.gain_sq(x, cfg.omega, out=x)
+        h_t = cfg.budget.gain_sq(x, sc.divergence, out=x)
         if cfg.turbulence.scintillating:
             h_c: NDArray[np.float64] | float = cfg.turbulence.window(self.st, first, e1 + 1)
         else:
@@ -246,14 +261,14 @@ class LinkField:
         csum = np.empty(e1 - s0 + 2)
         csum[: first - s0 + 1] = 0.0  # samples before the field contribute nothing
         np.cumsum(snr, out=csum[first - s0 + 1 :])
-        if cfg.averaging == "sliding":
+        if sc.snr_averaging == "sliding":
             step = 1
             averages = csum[n:] - csum[:-n]
         else:
             step = n
             averages = csum[n::n] - csum[:-n:n]
         averages *= 1.0 / n
-        hit = np.flatnonzero(averages >= cfg.threshold)
+        hit = np.flatnonzero(averages >= sc.snr_threshold)
         crossing = e0 + int(hit[0]) * step if hit.size else None
         return StretchResult(e0, e1, step, averages, crossing, int(count))
 
@@ -284,7 +299,7 @@ class LinkField:
         rec.emit_link(
             self,
             "window",
-            t=float(res.end(i)) / self.cfg.sample_rate_Hz,
+            t=float(res.end(i)) / self.cfg.scenario.sample_rate_Hz,
             window_snr=float(avg[i]),
             snr_ok=ok,
             samples=res.samples,

@@ -11,6 +11,7 @@ import simpy
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.link import LinkField
 from acqsim.io.events import COLUMNS, EVENTS, EventRecorder
+from acqsim.streams import Terminal
 
 __all__ = ["Recorder", "TrialResult", "simulate_trial"]
 
@@ -24,7 +25,7 @@ class TrialResult:
     time_s: float
     fields: int
     resets: int
-    winner: int  # detecting terminal that acquired (0: not acquired)
+    winner: int  # detecting terminal that acquired (1 or 2; 0: not acquired)
     samples: int
     fov_fields: int  # link-fields with the receiver inside the FOU
     fov_snr_ok: int  # of which the SNR test passed
@@ -44,7 +45,8 @@ class Recorder:
     """Energy bookkeeping and event rows of one trial.
 
     It owns the energy account: :meth:`start_field` opens a transmitting span
-    of the scanning terminals, :meth:`end_field` closes it (P_t times its
+    of the scanning terminals (``cfg.links``: a link is named by its scanning
+    terminal), :meth:`end_field` closes it (P_t times its
     duration each), :meth:`reset` adds E_a per scanning terminal. A row's
     ``power_W`` is P_t while its terminal transmits and 0 otherwise; its
     columns are checked against the event-log schema
@@ -60,7 +62,7 @@ class Recorder:
         self.transmitting = False
         self.scanning = cfg.links
         # energy of each terminal at the start of the current transmitting span
-        self._base = {1: 0.0, 2: 0.0}
+        self._base: dict[int, float] = {k: 0.0 for k in Terminal}
 
     def start_field(self, fld: int, t: float) -> None:
         """Field ``fld`` starts at ``t`` (s): the scanning terminals transmit."""
@@ -78,7 +80,7 @@ class Recorder:
     def reset(self) -> None:
         """A reset manoeuvre: book E_a per scanning terminal."""
         for k in self.scanning:
-            self._base[k] += self.cfg.reset_energy_J
+            self._base[k] += self.cfg.scenario.reset_energy_J
 
     def terminal_energy(self, terminal: int, t: float) -> float:
         """Energy of ``terminal`` at time ``t`` (J)."""
@@ -89,7 +91,7 @@ class Recorder:
 
     def total_energy(self, t: float) -> float:
         """Energy of the trial at time ``t`` (J), both terminals."""
-        return sum(self.terminal_energy(k, t) for k in (1, 2))
+        return sum(self.terminal_energy(k, t) for k in Terminal)
 
     def terminal_energies(self) -> tuple[float, ...]:
         """Booked energy of each scanning terminal (J), outside a field."""
@@ -115,8 +117,8 @@ class Recorder:
         )
         self.out.emit(
             trial=self.trial,
-            mode=self.cfg.mode,
-            terminal=terminal,
+            mode=self.cfg.scenario.mode,
+            terminal=int(terminal),
             field=self.field,
             event=event,
             t_s=t,
@@ -128,12 +130,12 @@ class Recorder:
 
     def emit_link(self, lf: LinkField, event: str, *, t: float, **facts: Any) -> None:
         """A row of ``lf``'s detector at field time ``t`` (s)."""
-        self.emit(lf.detector_terminal, event, self.t0 + t, link=lf.link, **facts)
+        self.emit(lf.detector_terminal, event, self.t0 + t, link=int(lf.link), **facts)
 
 
 def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: simpy.Event) -> Any:
     """Jump from stretch to stretch; fire ``acquired`` at the first valid crossing."""
-    fs = lf.cfg.sample_rate_Hz
+    fs = lf.cfg.scenario.sample_rate_Hz
     t0 = env.now
     try:
         while lf.next_piece < len(lf.pieces):
@@ -178,7 +180,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
                 lf.link,
                 "field_start",
                 env.now,
-                link=lf.link,
+                link=int(lf.link),
                 rho_rad=lf.rho,
                 theta_rad=lf.theta,
                 in_fov=lf.in_fov,
@@ -190,7 +192,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
         t_end = env.now
         elapsed = t_end - rec.t0
         winner: LinkField | None = acquired.value if acquired.triggered else None
-        upto = int(math.floor(elapsed * cfg.sample_rate_Hz + 1e-9))
+        upto = int(math.floor(elapsed * cfg.scenario.sample_rate_Hz + 1e-9))
         for lf, proc in zip(links, procs, strict=True):
             if proc.is_alive:
                 proc.interrupt()
@@ -202,7 +204,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
         for lf in links:
             lf.finish_snr_test()
             samples += lf.samples
-            if lf.rho <= cfg.fou:
+            if lf.rho <= cfg.scenario.fou:
                 fov_fields += 1
                 fov_ok += int(lf.snr_ok)
         rec.end_field(t_end)
@@ -211,15 +213,15 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
                 lf.link,
                 "field_end",
                 t_end,
-                link=lf.link,
+                link=int(lf.link),
                 rho_rad=lf.rho,
                 in_fov=lf.in_fov,
                 snr_ok=lf.snr_ok,
                 samples=lf.samples,
             )
         if winner is not None:
-            rec.emit(winner.detector_terminal, "acquired", t_end, link=winner.link)
-        hopeless = not cfg.redraw and all(not lf.pieces for lf in links)
+            rec.emit(winner.detector_terminal, "acquired", t_end, link=int(winner.link))
+        hopeless = not cfg.scenario.redraw_each_field and all(not lf.pieces for lf in links)
         # a persistent pointing error outside every stretch is never found
         if winner is not None or hopeless or fld + 1 >= cfg.max_fields:
             energies = rec.terminal_energies()
@@ -229,7 +231,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
                 time_s=t_end,
                 fields=fld + 1,
                 resets=fld,
-                winner=0 if winner is None else winner.detector_terminal,
+                winner=0 if winner is None else int(winner.detector_terminal),
                 samples=samples,
                 fov_fields=fov_fields,
                 fov_snr_ok=fov_ok,
@@ -238,8 +240,8 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
             )
         for k in cfg.links:
             rec.emit(k, "reset_start", env.now)
-        if cfg.reset_duration_s > 0:
-            yield env.timeout(cfg.reset_duration_s)
+        if cfg.scenario.reset_duration_s > 0:
+            yield env.timeout(cfg.scenario.reset_duration_s)
         rec.reset()
         for k in cfg.links:
             rec.emit(k, "reset_end", env.now)
