@@ -21,7 +21,8 @@ from acqsim.cli.format import fmt
 from acqsim.errors import InputError
 from acqsim.io.eventlog import META_KEY, write_shard
 from acqsim.io.events import EventRecorder
-from acqsim.runner.run import LEGACY_MANIFEST, MANIFEST, run
+from acqsim.runner.manifest import LEGACY_MANIFEST, MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name
 from acqsim.scenario import Scenario, load_scenario
 from acqsim.theory import model_point

@@ -23,7 +23,8 @@ from acqsim import atomic
 from acqsim.cli import main
 from acqsim.io import eventlog
 from acqsim.runner import checks
-from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.manifest import MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name
 from reliability_helpers import (
     FAST_ARGS,

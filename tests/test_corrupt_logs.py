@@ -19,7 +19,8 @@ from acqsim.analysis.reading import load_run
 from acqsim.cli import main
 from acqsim.errors import InputError
 from acqsim.io.eventlog import META_KEY, LogError, read_events, read_metadata
-from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.manifest import MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name
 from reliability_helpers import fast_scenario
 

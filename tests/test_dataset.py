@@ -18,7 +18,8 @@ import pytest
 from acqsim.analysis import reading, sweeps
 from acqsim.atomic import temp_path
 from acqsim.cli import main
-from acqsim.runner.run import LOCK, MANIFEST, run
+from acqsim.runner.manifest import LOCK, MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name
 from reliability_helpers import event_table, fast_scenario
 

@@ -29,7 +29,8 @@ import pytest
 from acqsim.analysis import sweeps
 from acqsim.atomic import temp_path
 from acqsim.io.eventlog import read_events, read_metadata
-from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.manifest import MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name, shard_ranges
 from acqsim.scenario import load_scenario
 from reliability_helpers import (

@@ -59,7 +59,7 @@ def test_peak_memory_stays_flat_as_trials_grow(tmp_path: Path) -> None:
 
 _RSS = """
 import resource, sys, time
-from acqsim.runner import run
+from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
 sc = load_scenario(sys.argv[1])
 t = time.perf_counter()

@@ -22,7 +22,8 @@ from acqsim.analysis.reading import load_run
 from acqsim.errors import InputError
 from acqsim.io.eventlog import read_metadata
 from acqsim.io.events import SCHEMA_VERSION
-from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.manifest import MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name, shard_ranges
 from acqsim.scenario import scenario_from_dict
 from reliability_helpers import (
@@ -310,7 +311,7 @@ def test_a_second_run_into_a_locked_directory_is_refused(tmp_path: Path) -> None
     import fcntl
 
     from acqsim.errors import InputError
-    from acqsim.runner.run import LOCK
+    from acqsim.runner.manifest import LOCK
 
     out = tmp_path / "busy"
     out.mkdir()

@@ -13,7 +13,8 @@ from acqsim.engine.config import EngineConfig
 from acqsim.errors import InputError
 from acqsim.io.eventlog import read_events
 from acqsim.runner import shards as runner_shards
-from acqsim.runner.run import MANIFEST, run
+from acqsim.runner.manifest import MANIFEST
+from acqsim.runner.run import run
 from acqsim.runner.shards import (
     TRIAL_COLUMNS,
     run_shard,

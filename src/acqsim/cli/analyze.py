@@ -12,8 +12,8 @@ from acqsim.analysis import compare, figures, reading, report, sweeps, timeline
 from acqsim.cli.format import dump_json, fmt, table
 from acqsim.cli.options import add_scenario_args, as_flags, positive_int, scenario_of, seed
 from acqsim.errors import InputError
-from acqsim.runner import run
 from acqsim.runner.checks import check_engine_inputs
+from acqsim.runner.manifest import manifest_path
 from acqsim.runner.run import RunResult
 
 __all__ = ["cmd_analyze", "cmd_sweep", "cmd_timeline", "register"]
@@ -244,7 +244,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for p in points:
         check_engine_inputs(p.scenario)  # a bad PSD file or jitter band: one line, exit 2
     out_dir = Path(args.out)
-    held = run.manifest_path(out_dir)
+    held = manifest_path(out_dir)
     if held is not None:
         raise InputError(f"--out {out_dir}: holds a run ({held.name}), not a sweep")
     quiet = args.quiet or args.json

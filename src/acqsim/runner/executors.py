@@ -2,14 +2,16 @@
 
 Local worker processes use :class:`concurrent.futures.ProcessPoolExecutor` on a
 ``forkserver`` context that preloads this module, so a worker starts without
-re-importing NumPy and SciPy; a Dask cluster is reached through a scheduler
-address or a ``distributed.Client``. All run the same :func:`run_shard` on the
+re-importing NumPy and SciPy (:func:`worker_pool`); a Dask cluster is reached
+through a scheduler address or a ``distributed.Client`` (:func:`dask_client`).
+The design search (:mod:`acqsim.analysis.design.batches`) uses the same two. All run the same :func:`run_shard` on the
 same shard boundaries, so the per-trial table and the shard files are
 identical whichever runs them.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import threading
@@ -25,7 +27,19 @@ from acqsim.engine.config import EngineConfig
 from acqsim.errors import ParameterError
 from acqsim.runner.shards import run_shard
 
-__all__ = ["Shard", "execute", "in_process", "start_worker", "watch_parent", "worker_count"]
+__all__ = [
+    "DaskClient",
+    "DaskFuture",
+    "Shard",
+    "dask_client",
+    "dask_completed",
+    "execute",
+    "in_process",
+    "start_worker",
+    "watch_parent",
+    "worker_count",
+    "worker_pool",
+]
 
 
 def worker_count(workers: int | None) -> int:
@@ -72,24 +86,35 @@ def execute(
         for a, b in todo:
             yield ((a, b), *_timed_shard(values, a, b, out, cfg, progress))
         return
-    ctx = mp.get_context("forkserver")
-    # workers fork from a server that has imported the runner (and NumPy, SciPy,
-    # pandas, pyarrow) once; a no-op if this process's server already runs
-    ctx.set_forkserver_preload([__name__])
-    pool = ProcessPoolExecutor(
-        max_workers=min(worker_count(workers), len(todo)),
-        mp_context=ctx,
-        initializer=start_worker,
-        initargs=(os.getpid(),),
-    )
-    try:
+    with worker_pool(min(worker_count(workers), len(todo))) as pool:
         futures: dict[Future[tuple[list[dict[str, Any]], float]], tuple[int, int]] = {
             pool.submit(_timed_shard, values, a, b, out, cfg): (a, b) for a, b in todo
         }
         for fut in as_completed(futures):
             yield (futures[fut], *fut.result())
+
+
+@contextlib.contextmanager
+def worker_pool(size: int) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``size`` local worker processes, shut down when the block ends.
+
+    The workers fork from a server that has imported this module (and NumPy,
+    SciPy, pandas, pyarrow) once (:mod:`acqsim.launcher` may have started it
+    already) and start with :func:`start_worker`. On an error or an interrupt
+    the tasks not yet started are dropped.
+    """
+    ctx = mp.get_context("forkserver")
+    # a no-op if this process's server already runs
+    ctx.set_forkserver_preload([__name__])
+    pool = ProcessPoolExecutor(
+        max_workers=size,
+        mp_context=ctx,
+        initializer=start_worker,
+        initargs=(os.getpid(),),
+    )
+    try:
+        yield pool
     finally:
-        # on an error or an interrupt, drop the shards not yet started
         pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -127,14 +152,63 @@ def watch_parent(parent: int, period_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="acqsim-parent-watch", daemon=True).start()
 
 
-class _DaskFuture(Protocol):
-    def result(self) -> Any: ...
+class DaskFuture(Protocol):
+    """What this package uses of a ``distributed`` future."""
+
+    def result(self) -> Any:
+        """The task's return value (raises its error)."""
 
 
-class _DaskClient(Protocol):
-    def submit(self, func: Callable[..., Any], *args: Any, **kwargs: Any) -> _DaskFuture: ...
+class DaskClient(Protocol):
+    """What this package uses of a ``distributed.Client``."""
 
-    def close(self) -> Any: ...
+    def submit(self, func: Callable[..., Any], *args: Any, **kwargs: Any) -> DaskFuture:
+        """Run ``func(*args)`` on the cluster."""
+
+    def close(self) -> Any:
+        """Disconnect."""
+
+
+@contextlib.contextmanager
+def dask_client(dask: str | Any) -> Iterator[DaskClient]:
+    """The Dask client of ``dask``: a scheduler address (connected here, closed at the
+    end of the block) or a ``distributed.Client`` (used as it is, left open).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``dask``: the dask extra is not installed, the scheduler cannot
+        be reached, or the address is malformed.
+    """
+    try:
+        import distributed  # an optional dependency: the dask extra
+    except ImportError:
+        raise ParameterError(
+            "dask", "needs the dask extra, not installed (pip install 'acqsim[dask]')"
+        ) from None
+    if not isinstance(dask, str):
+        yield cast(DaskClient, dask)
+        return
+    # distributed is not fully typed: go through the protocols above
+    client_cls: Callable[..., DaskClient] = distributed.Client
+    try:
+        client = client_cls(dask, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise ParameterError("dask", f"cannot reach the scheduler ({exc})", dask) from None
+    except ValueError as exc:  # a malformed address
+        raise ParameterError("dask", f"not a scheduler address ({exc})", dask) from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def dask_completed(futures: Iterable[DaskFuture]) -> Iterator[DaskFuture]:
+    """The Dask ``futures`` as they finish (in any order)."""
+    import distributed
+
+    completed: Callable[[Iterable[DaskFuture]], Iterator[DaskFuture]] = distributed.as_completed
+    return completed(list(futures))
 
 
 def _execute_dask(
@@ -149,35 +223,13 @@ def _execute_dask(
     With ``out`` set, every worker writes its shards into that directory, so
     it must be on a file system the workers share with this process.
     """
-    try:
-        import distributed  # an optional dependency: the dask extra
-    except ImportError:
-        raise ParameterError(
-            "dask", "needs the dask extra, not installed (pip install 'acqsim[dask]')"
-        ) from None
-    # distributed is not fully typed: go through the protocols above
-    client_cls: Callable[..., _DaskClient] = distributed.Client
-    completed: Callable[[Iterable[_DaskFuture]], Iterator[_DaskFuture]] = distributed.as_completed
-    own = isinstance(dask, str)
-    if own:
-        try:
-            client = client_cls(dask, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise ParameterError("dask", f"cannot reach the scheduler ({exc})", dask) from None
-        except ValueError as exc:  # a malformed address
-            raise ParameterError("dask", f"not a scheduler address ({exc})", dask) from None
-    else:
-        client = cast(_DaskClient, dask)
-    tag = uuid.uuid4().hex[:12]  # task names unique to this run, shown on the dashboard
-    futures: dict[_DaskFuture, tuple[int, int]] = {}
-    try:
+    with dask_client(dask) as client:
+        tag = uuid.uuid4().hex[:12]  # task names unique to this run, shown on the dashboard
+        futures: dict[DaskFuture, tuple[int, int]] = {}
         for a, b in todo:
             key = f"acqsim-shard-{a}-{b}-{tag}"
             fut = client.submit(_timed_shard, values, a, b, out, cfg, key=key, pure=False)
             futures[fut] = (a, b)
-        for fut in completed(list(futures)):
+        for fut in dask_completed(futures):
             rows, cpu = fut.result()
             yield futures[fut], rows, cpu
-    finally:
-        if own:
-            client.close()

@@ -2,35 +2,22 @@
 
 A task is one candidate's scenario values and some of its batches (seed,
 run directory); :class:`Executor` runs tasks through :func:`acqsim.runner.run.run`
-and yields their per-trial energy and time; :class:`ProgressBar` shows the
-budget spent.
+and yields their per-trial energy and time, on the runner's worker pools or
+Dask client (:mod:`acqsim.runner.executors`).
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
-import sys
+import contextlib
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
 
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-
-from acqsim.errors import ParameterError
-from acqsim.runner.executors import start_worker
+from acqsim.runner.executors import DaskClient, dask_client, dask_completed, worker_pool
 from acqsim.runner.run import run
 from acqsim.scenario import scenario_from_dict
 
-__all__ = ["Executor", "ProgressBar", "Task"]
+__all__ = ["Executor", "Task"]
 
 
 def _run_batches(
@@ -78,76 +65,41 @@ class Executor:
         """``workers`` local processes (1: this process) or ``dask`` (an address or a client)."""
         self.workers = workers if dask is None else 8
         self.dask = dask
-        self.pools: list[Any] = []
+        self.pools: list[ProcessPoolExecutor] = []
         self.known: list[set[Any]] = []
-        self.client: Any = None
-        self.own_client = False
+        self.client: DaskClient | None = None
+        self._open = contextlib.ExitStack()
 
     def __enter__(self) -> Executor:
-        """Start the pools or connect to the scheduler.
+        """Start the pools or connect to the scheduler (:mod:`acqsim.runner.executors`).
 
         Raises
         ------
         ParameterError
             If Dask is asked for and not installed, or the scheduler is unreachable.
         """
-        if self.dask is not None:
-            try:
-                import distributed
-            except ImportError:
-                raise ParameterError(
-                    "dask", "the dask extra is not installed (pip install 'acqsim[dask]')"
-                ) from None
-            if isinstance(self.dask, str):
-                try:
-                    client_cls: Any = distributed.Client
-                    self.client = client_cls(self.dask, timeout="10s")
-                except (OSError, TimeoutError) as exc:
-                    raise ParameterError(
-                        "dask", f"cannot reach the scheduler ({exc})", self.dask
-                    ) from None
-                except ValueError as exc:
-                    raise ParameterError(
-                        "dask", f"not a scheduler address ({exc})", self.dask
-                    ) from None
-                self.own_client = True
-            else:
-                self.client = self.dask
-        elif self.workers > 1:
-            ctx = mp.get_context("forkserver")
-            ctx.set_forkserver_preload(["acqsim.runner.executors"])  # as the runner's pool
-
-            self.pools = [
-                ProcessPoolExecutor(
-                    max_workers=1,
-                    mp_context=ctx,
-                    initializer=start_worker,  # one BLAS thread; ends with this process
-                    initargs=(os.getpid(),),
-                )
-                for _ in range(self.workers)
-            ]
-            self.known = [set() for _ in self.pools]
+        with contextlib.ExitStack() as stack:
+            if self.dask is not None:
+                self.client = stack.enter_context(dask_client(self.dask))
+            elif self.workers > 1:
+                self.pools = [stack.enter_context(worker_pool(1)) for _ in range(self.workers)]
+                self.known = [set() for _ in self.pools]
+            self._open = stack.pop_all()
         return self
 
     def __exit__(self, *exc: object) -> None:
         """Shut the pools down; close the client if this executor opened it."""
-        for pool in self.pools:
-            pool.shutdown(wait=True, cancel_futures=True)
-        if self.own_client and self.client is not None:
-            self.client.close()
+        self._open.close()
 
     def map(
         self, tasks: list[Task], keys: Sequence[Any]
     ) -> Iterator[tuple[int, list[tuple[list[float], list[float]]]]]:
         """Yields (task index, result) as tasks finish; ``keys[i]`` names task i's candidate."""
         if self.client is not None:
-            import distributed
-
             futs = {
                 self.client.submit(_run_batches, *t, pure=False): i for i, t in enumerate(tasks)
             }
-            completed: Any = distributed.as_completed
-            for fut in completed(list(futs)):
+            for fut in dask_completed(futs):
                 yield futs[fut], fut.result()
         elif self.pools:
             yield from self._map_local(tasks, keys)
@@ -177,36 +129,3 @@ class Executor:
                 i, w = running.pop(fut)
                 free.append(w)
                 yield i, fut.result()
-
-
-class ProgressBar:
-    """A rich progress bar of the budget on standard error (only on a terminal)."""
-
-    def __init__(self, total: int, quiet: bool) -> None:
-        """A bar to ``total`` trials; none if ``quiet`` or standard error is no terminal."""
-        self.bar: Any = None
-        if quiet or not sys.stderr.isatty():
-            return
-        self.bar = Progress(
-            TextColumn("[bold]optimize trials"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[stage]}"),
-            TimeElapsedColumn(),
-            TextColumn("eta"),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-            transient=True,
-        )
-        self.task = self.bar.add_task("optimize", total=total, stage="")
-        self.bar.start()
-
-    def update(self, done: int, stage: str) -> None:
-        """Show ``done`` trials spent, in ``stage``."""
-        if self.bar is not None:
-            self.bar.update(self.task, completed=done, stage=stage)
-
-    def stop(self) -> None:
-        """Remove the bar."""
-        if self.bar is not None:
-            self.bar.stop()

@@ -88,7 +88,7 @@ from typing import Any
 
 import numpy as np
 
-from acqsim.analysis.design.batches import Executor, ProgressBar, Task
+from acqsim.analysis.design.batches import Executor, Task
 from acqsim.analysis.design.search import Search
 from acqsim.analysis.design.space import (
     DEFAULT_PARAMS,
@@ -106,6 +106,7 @@ from acqsim.analysis.design.stats import (
 from acqsim.analysis.statistics import Z95
 from acqsim.atomic import write_text
 from acqsim.errors import ParameterError
+from acqsim.progress import ProgressBar
 from acqsim.scenario import Scenario
 from acqsim.theory import optimize_numeric
 
@@ -288,7 +289,7 @@ def optimize_simulated(
         )
     analytic = optimize_numeric(scenario)
     shard = shard_size or b
-    bar = ProgressBar(budget, quiet)
+    bar = ProgressBar("optimize trials", budget, quiet=quiet)
     try:
         with Executor(max(1, workers), dask) as ex:
             s = Search(
