@@ -10,7 +10,15 @@ from typing import Any
 
 from acqsim.analysis import compare, figures, reading, report, sweeps, timeline
 from acqsim.cli.format import dump_json, fmt, table
-from acqsim.cli.options import add_scenario_args, as_flags, positive_int, scenario_of, seed
+from acqsim.cli.options import (
+    RUN_OPTION_FLAGS,
+    WORKERS_HELP,
+    add_run_options,
+    add_scenario_args,
+    as_flags,
+    positive_int,
+    scenario_of,
+)
 from acqsim.errors import InputError
 from acqsim.runner.checks import check_engine_inputs
 from acqsim.runner.manifest import manifest_path
@@ -18,7 +26,7 @@ from acqsim.runner.run import RunResult
 
 __all__ = ["cmd_analyze", "cmd_sweep", "cmd_timeline", "register"]
 
-SWEEP_FLAGS = {"trials": "--trials", "seed": "--seed", "out": "--out", "grid": "--param"}
+SWEEP_FLAGS = {"trials": "--trials", "out": "--out", "grid": "--param", **RUN_OPTION_FLAGS}
 
 
 def register(sub: Any) -> None:
@@ -53,14 +61,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--trials", type=positive_int("--trials"), required=True)
     p.add_argument("--out", required=True, help="sweep directory (one run directory a point)")
-    p.add_argument(
-        "--workers",
-        type=positive_int("--workers"),
-        default=None,
-        help="worker processes per point (default: all cores)",
-    )
-    p.add_argument("--seed", type=seed, help="master seed (default: run.seed)")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_run_options(p, dask=None, workers=f"{WORKERS_HELP}, per point", quiet="no progress output")
     p.set_defaults(handler=cmd_sweep)
 
     p = sub.add_parser("timeline", help="figure of one trial's acquisition sequence")

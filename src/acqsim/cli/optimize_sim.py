@@ -6,7 +6,6 @@ The search is :func:`acqsim.analysis.design.optimize.optimize_simulated`.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -16,24 +15,19 @@ from acqsim.analysis.design.figure import optimize_figure
 from acqsim.analysis.design.optimize import optimize_simulated
 from acqsim.analysis.design.space import DEFAULT_PARAMS
 from acqsim.cli.format import dump_json, fmt, table
-from acqsim.cli.options import as_flags, positive_int, scenario_of, seed
+from acqsim.cli.options import (
+    RUN_OPTION_FLAGS,
+    add_run_options,
+    as_flags,
+    positive_float,
+    positive_int,
+    scenario_of,
+    workers_of,
+)
 from acqsim.errors import InputError
 from acqsim.runner.checks import check_engine_inputs
 
 __all__ = ["add_arguments", "cmd_simulate"]
-
-
-def _positive_float(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number (got {text!r})") from None
-        if not (value > 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"{name} must be a positive number (got {text!r})")
-        return value
-
-    return parse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -60,11 +54,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--objective", choices=("energy", "time"), default="energy")
     g.add_argument(
         "--time-cap-h",
-        type=_positive_float("--time-cap-h"),
+        type=positive_float("--time-cap-h"),
         default=None,
         help="with --objective energy: candidates whose mean time exceeds this rank last",
     )
-    g.add_argument("--seed", type=seed, help="master seed (default: run.seed)")
     g.add_argument("--out", help="directory for the batches and result.json (resumable)")
     g.add_argument("--batch", type=positive_int("--batch"), help="trials a batch")
     g.add_argument(
@@ -72,20 +65,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--tolerance",
-        type=_positive_float("--tolerance"),
+        type=positive_float("--tolerance"),
         default=None,
         help="stop refining when no candidate can beat the leader by more than this "
         "fraction (95 %% bound); the rest of the budget validates",
     )
-    g.add_argument(
-        "--workers",
-        type=positive_int("--workers"),
-        default=None,
-        help="local worker processes (default: all cores; 1: in this process)",
-    )
-    g.add_argument("--dask", metavar="ADDRESS", help="run the batches on a Dask scheduler")
     g.add_argument("--figure", metavar="PNG", help="write the figure of the explored points")
-    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(g, dask="batches")
 
 
 def _save(fig: Any, path: str) -> None:
@@ -110,19 +96,16 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
     params = DEFAULT_PARAMS
     if args.params is not None:
         params = tuple(k.strip() for k in args.params.split(",") if k.strip())
-    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     flags = {
         "budget": "--budget",
         "params": "--params",
         "objective": "--objective",
         "time_cap_s": "--time-cap-h",
-        "seed": "--seed",
         "out": "--out",
         "batch": "--batch",
         "rounds": "--rounds",
         "tolerance": "--tolerance",
-        "workers": "--workers",
-        "dask": "--dask",
+        **RUN_OPTION_FLAGS,
     }
     with as_flags(**flags):
         out = optimize_simulated(
@@ -136,7 +119,7 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
             batch=args.batch,
             rounds=args.rounds,
             tolerance=args.tolerance,
-            workers=workers,
+            workers=workers_of(args),
             dask=args.dask,
             quiet=args.quiet,
         )

@@ -1,24 +1,33 @@
-"""Argument parsing shared by the subcommands: the parser, flag types, library errors as flags."""
+"""Argument parsing shared by the subcommands: the parser, flag types, shared options, library errors as flags."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import math
+import os
 from collections.abc import Callable, Iterator
-from typing import NoReturn
+from typing import NoReturn, TypeVar
 
 from acqsim.errors import InputError, ParameterError
 from acqsim.scenario import Scenario, load_scenario
 
 __all__ = [
+    "RUN_OPTION_FLAGS",
+    "WORKERS_HELP",
     "Parser",
     "UsageError",
+    "add_run_options",
     "add_scenario_args",
     "as_flags",
+    "positive_float",
     "positive_int",
     "scenario_of",
     "seed",
+    "workers_of",
 ]
+
+N = TypeVar("N", int, float)
 
 
 class UsageError(Exception):
@@ -33,30 +42,96 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def positive_int(name: str) -> Callable[[str], int]:
-    """An argparse type: an integer >= 1, errors naming the flag ``name``."""
+def _number_type(
+    convert: Callable[[str], N],
+    valid: Callable[[N], bool],
+    not_a_number: str,
+    out_of_range: Callable[[str, N], str],
+) -> Callable[[str], N]:
+    """An argparse type: ``convert(text)``, refused (one line) unless ``valid``."""
 
-    def parse(text: str) -> int:
+    def parse(text: str) -> N:
         try:
-            value = int(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer (got {text!r})") from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1 (got {value})")
+            raise argparse.ArgumentTypeError(f"{not_a_number} (got {text!r})") from None
+        if not valid(value):
+            raise argparse.ArgumentTypeError(out_of_range(text, value))
         return value
 
     return parse
 
 
-def seed(text: str) -> int:
-    """An argparse type: a non-negative integer seed."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer (got {text!r})") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer (got {value})")
-    return value
+def positive_int(name: str) -> Callable[[str], int]:
+    """An argparse type: an integer >= 1, errors naming the flag ``name``."""
+    return _number_type(
+        int,
+        lambda v: v >= 1,
+        f"{name} must be an integer",
+        lambda _, v: f"{name} must be >= 1 (got {v})",
+    )
+
+
+def positive_float(name: str) -> Callable[[str], float]:
+    """An argparse type: a finite number > 0, errors naming the flag ``name``."""
+    return _number_type(
+        float,
+        lambda v: v > 0 and math.isfinite(v),
+        f"{name} must be a number",
+        lambda text, _: f"{name} must be a positive number (got {text!r})",
+    )
+
+
+#: An argparse type: a non-negative integer seed.
+seed = _number_type(
+    int,
+    lambda v: v >= 0,
+    "must be a non-negative integer",
+    lambda _, v: f"must be a non-negative integer (got {v})",
+)
+
+#: ``--workers`` without a value: all cores.
+WORKERS_HELP = "local worker processes (default: all cores; 1: in this process)"
+
+#: The library parameters of the shared run options, as :func:`as_flags` takes them.
+RUN_OPTION_FLAGS = {"seed": "--seed", "workers": "--workers", "dask": "--dask"}
+
+
+def add_run_options(
+    p: argparse.ArgumentParser | argparse._ArgumentGroup,
+    *,
+    dask: str | None,
+    workers: str = WORKERS_HELP,
+    quiet: str = "no progress bar",
+) -> None:
+    """Add the options every simulating command shares: ``--seed``, ``--workers``, ``--dask``, ``--quiet``.
+
+    Parameters
+    ----------
+    p : ArgumentParser or argument group
+        Where the options go.
+    dask : str or None
+        What ``--dask`` runs on the scheduler (``shards``, ``batches``); None: no ``--dask``.
+    workers : str
+        The help of ``--workers``.
+    quiet : str
+        The help of ``--quiet``.
+    """
+    p.add_argument("--seed", type=seed, help="master seed (default: run.seed)")
+    p.add_argument("--workers", type=positive_int("--workers"), default=None, help=workers)
+    if dask is not None:
+        p.add_argument(
+            "--dask",
+            metavar="ADDRESS",
+            help=f"run the {dask} on a Dask scheduler (e.g. tcp://host:8786; --workers is then "
+            "ignored and --out must be a directory the Dask workers share)",
+        )
+    p.add_argument("--quiet", action="store_true", help=quiet)
+
+
+def workers_of(args: argparse.Namespace) -> int:
+    """The local worker processes ``--workers`` asks for (all cores without it)."""
+    return (os.cpu_count() or 1) if args.workers is None else int(args.workers)
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:

@@ -11,7 +11,15 @@ from typing import Any
 from acqsim.analysis import precision as prec
 from acqsim.analysis.compare import run_summary
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
-from acqsim.cli.options import add_scenario_args, as_flags, positive_int, scenario_of, seed
+from acqsim.cli.options import (
+    RUN_OPTION_FLAGS,
+    add_run_options,
+    add_scenario_args,
+    as_flags,
+    positive_int,
+    scenario_of,
+    workers_of,
+)
 from acqsim.errors import InputError
 from acqsim.runner.checks import check_engine_inputs, scenario_warnings
 from acqsim.runner.run import DEFAULT_SHARD, run
@@ -21,10 +29,9 @@ __all__ = ["cmd_run", "register"]
 
 RUN_FLAGS = {
     "trials": "--trials",
-    "seed": "--seed",
     "shard_size": "--shard-size",
     "out": "--out",
-    "dask": "--dask",
+    **RUN_OPTION_FLAGS,
 }
 
 
@@ -33,21 +40,10 @@ def register(sub: Any) -> None:
     p = sub.add_parser("run", help="simulate trials and compare with the prediction")
     add_scenario_args(p)
     p.add_argument("--trials", type=positive_int("--trials"), help="trials (default: run.trials)")
-    p.add_argument("--seed", type=seed, help="master seed (default: run.seed)")
     p.add_argument(
         "--out", help="run directory (default: runs/<scenario>-<hash>-s<seed>-n<trials>)"
     )
-    p.add_argument(
-        "--workers",
-        type=positive_int("--workers"),
-        help="local worker processes (default: all cores; 1: in this process)",
-    )
-    p.add_argument(
-        "--dask",
-        metavar="ADDRESS",
-        help="run the shards on a Dask scheduler (e.g. tcp://host:8786; --workers is then "
-        "ignored and --out must be a directory the Dask workers share)",
-    )
+    add_run_options(p, dask="shards")
     p.add_argument("--sampling", choices=("windowed", "full"), default="windowed")
     p.add_argument(
         "--shard-size", type=positive_int("--shard-size"), default=None, help="trials per shard"
@@ -65,7 +61,6 @@ def register(sub: Any) -> None:
         help="with --precision: trials before the first check (default 200)",
     )
     p.add_argument("--overwrite", action="store_true", help="replace a different run in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_run)
 
 
@@ -138,8 +133,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     seed = scenario.resolve_seed(args.seed)
     out = Path(args.out) if args.out else default_out(scenario, seed, trials, args.sampling)
     check_engine_inputs(scenario)
-    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
-    print_warnings(scenario_warnings(scenario, args.sampling, workers=1 if args.dask else workers))
+    workers = 1 if args.dask else workers_of(args)
+    print_warnings(scenario_warnings(scenario, args.sampling, workers=workers))
     options: dict[str, Any] = {
         "seed": seed,
         "out": out,
