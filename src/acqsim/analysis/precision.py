@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,7 @@ from acqsim.analysis.cv.estimator import cv_estimate, robust_cv_estimate
 from acqsim.analysis.cv.runs import run_model
 from acqsim.atomic import write_text
 from acqsim.errors import InputError, ParameterError
-from acqsim.runner.run import DEFAULT_SHARD, RunResult, run
+from acqsim.runner.run import DEFAULT_SHARD, RunOptions, RunResult, run
 from acqsim.scenario import Scenario
 
 __all__ = [
@@ -139,37 +139,27 @@ def run_to_precision(
     growth: float = DEFAULT_GROWTH,
     seed: int | None = None,
     out: str | Path | None = None,
-    workers: int | None = 1,
-    sampling: str = "windowed",
-    shard_size: int = DEFAULT_SHARD,
-    dask: str | Any | None = None,
-    overwrite: bool = False,
-    quiet: bool = True,
+    options: RunOptions | None = None,
 ) -> PrecisionRun:
     """Run prefixes of a ``cap``-trial run until the energy's controlled 95 % half-width
-    is at most ``target`` of its mean (see the module docstring)."""
+    is at most ``target`` of its mean (see the module docstring).
+
+    ``options`` are those of every :func:`acqsim.runner.run.run` call (default
+    :class:`~acqsim.runner.run.RunOptions`; ``overwrite`` applies to the first
+    call only: the later ones continue its directory).
+    """
+    options = RunOptions() if options is None else options
     if not 0.0 < target < 1.0:
         raise ParameterError("target", f"must be between 0 and 1 (got {target})")
     if pilot < 1:
         raise ParameterError("pilot", f"must be >= 1 (got {pilot})")
-    schedule = check_schedule(cap, pilot, shard_size, growth)
+    schedule = check_schedule(cap, pilot, options.shard_size, growth)
     checks: list[dict[str, Any]] = []
     result: RunResult | None = None
     achieved = math.inf
     for k, n in enumerate(schedule):
-        result = run(
-            scenario,
-            trials=cap,
-            seed=seed,
-            out=out,
-            workers=workers,
-            sampling=sampling,
-            shard_size=shard_size,
-            dask=dask,
-            overwrite=overwrite and k == 0,
-            quiet=quiet,
-            limit=n,
-        )
+        step = options if k == 0 else replace(options, overwrite=False)
+        result = run(scenario, trials=cap, seed=seed, out=out, limit=n, **step.keywords())
         achieved, kind = _relative_half_width(scenario, result)
         checks.append({"trials": n, "relative_half_width": achieved, "interval": kind})
         if achieved <= target:

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from acqsim.analysis.design.figure import optimize_figure
-from acqsim.analysis.design.optimize import optimize_simulated
+from acqsim.analysis.design.optimize import DesignSettings, optimize_simulated
 from acqsim.analysis.design.space import DEFAULT_PARAMS
 from acqsim.cli.format import dump_json, fmt, table
 from acqsim.cli.options import (
@@ -26,8 +26,9 @@ from acqsim.cli.options import (
 )
 from acqsim.errors import InputError
 from acqsim.runner.checks import check_engine_inputs
+from acqsim.scenario import Scenario
 
-__all__ = ["add_arguments", "cmd_simulate"]
+__all__ = ["add_arguments", "cmd_simulate", "print_optimum"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -108,17 +109,20 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
         **RUN_OPTION_FLAGS,
     }
     with as_flags(**flags):
-        out = optimize_simulated(
-            scenario,
+        settings = DesignSettings(
             budget=args.budget,
             params=params,
             objective=args.objective,
             time_cap_s=None if args.time_cap_h is None else args.time_cap_h * 3600.0,
             seed=args.seed,
-            out=args.out,
             batch=args.batch,
             rounds=args.rounds,
             tolerance=args.tolerance,
+        )
+        out = optimize_simulated(
+            scenario,
+            settings,
+            out=args.out,
             workers=workers_of(args),
             dask=args.dask,
             quiet=args.quiet,
@@ -128,7 +132,21 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
     out["analytic"] = analytic_units(out["analytic"])
     if args.json:
         print(dump_json(out))
-        return 0
+    else:
+        print_optimum(out, scenario)
+    return 0
+
+
+def print_optimum(out: dict[str, Any], scenario: Scenario) -> None:
+    """The table of ``acqsim optimize --simulate``: the analytic and the simulated optimum.
+
+    Parameters
+    ----------
+    out : dict
+        What :func:`~acqsim.analysis.design.optimize.optimize_simulated` returned.
+    scenario : Scenario
+        The mission (its name and mode title the table).
+    """
 
     def ci(q: dict[str, Any], scale: float = 1.0) -> str:
         lo, hi = q["ci95"]
@@ -160,4 +178,3 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
         ("stop", "", out["search"]["stop"]),
     ]
     print(table(f"acqsim optimize --simulate: {scenario.name} ({scenario.mode})", rows))
-    return 0

@@ -22,10 +22,10 @@ from acqsim.cli.options import (
 )
 from acqsim.errors import InputError
 from acqsim.runner.checks import check_engine_inputs, scenario_warnings
-from acqsim.runner.run import DEFAULT_SHARD, run
+from acqsim.runner.run import DEFAULT_SHARD, RunOptions, RunResult, run
 from acqsim.scenario import Scenario
 
-__all__ = ["cmd_run", "register"]
+__all__ = ["cmd_run", "print_run", "register", "simulate"]
 
 RUN_FLAGS = {
     "trials": "--trials",
@@ -126,6 +126,40 @@ def _cv_rows(e: dict[str, Any], t: dict[str, Any]) -> list[tuple[str, ...]]:
 def cmd_run(args: argparse.Namespace) -> int:
     """``acqsim run``: simulate, then print the simulated means beside the closed form."""
     scenario = scenario_of(args)
+    result, stopped = simulate(scenario, args)
+    summary = run_summary(result)
+    if stopped is not None:
+        summary["precision"] = stopped.achieved
+        summary["precision_run"] = stopped.to_dict()
+    if args.json:
+        print(dump_json(summary))
+    else:
+        print_run(scenario, summary, result, stopped)
+    return 0
+
+
+def simulate(
+    scenario: Scenario, args: argparse.Namespace
+) -> tuple[RunResult, prec.PrecisionRun | None]:
+    """The run ``acqsim run`` asks for: ``--trials`` trials, or to ``--precision``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission (``--set`` applied).
+    args : argparse.Namespace
+        The parsed flags of ``acqsim run``.
+
+    Returns
+    -------
+    RunResult, PrecisionRun or None
+        The run, and the precision run it is the end of (None without ``--precision``).
+
+    Raises
+    ------
+    InputError
+        One line naming the flag (library errors, an unwritable ``--out``).
+    """
     target = None if args.precision is None else prec.parse_precision(args.precision)
     if args.pilot is not None and target is None:
         raise InputError("--pilot: only with --precision")
@@ -135,34 +169,46 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_engine_inputs(scenario)
     workers = 1 if args.dask else workers_of(args)
     print_warnings(scenario_warnings(scenario, args.sampling, workers=workers))
-    options: dict[str, Any] = {
-        "seed": seed,
-        "out": out,
-        "workers": args.workers,
-        "sampling": args.sampling,
-        "shard_size": args.shard_size or DEFAULT_SHARD,
-        "dask": args.dask,
-        "overwrite": args.overwrite,
-        "quiet": args.quiet or args.json,
-    }
-    stopped = None
+    options = RunOptions(
+        workers=args.workers,
+        sampling=args.sampling,
+        shard_size=args.shard_size or DEFAULT_SHARD,
+        dask=args.dask,
+        overwrite=args.overwrite,
+        quiet=args.quiet or args.json,
+    )
     try:
         with as_flags(**RUN_FLAGS, pilot="--pilot", target="--precision"):
             if target is None:
-                result = run(scenario, trials=trials, **options)
-            else:
-                pilot = prec.DEFAULT_PILOT if args.pilot is None else args.pilot
-                stopped = prec.run_to_precision(scenario, target, trials, pilot=pilot, **options)
-                result = stopped.result
+                return run(scenario, trials, seed, out, **options.keywords()), None
+            pilot = prec.DEFAULT_PILOT if args.pilot is None else args.pilot
+            stopped = prec.run_to_precision(
+                scenario, target, trials, pilot=pilot, seed=seed, out=out, options=options
+            )
+            return stopped.result, stopped
     except OSError as exc:
         raise os_error(out, exc) from None
-    summary = run_summary(result)
-    if stopped is not None:
-        summary["precision"] = stopped.achieved
-        summary["precision_run"] = stopped.to_dict()
-    if args.json:
-        print(dump_json(summary))
-        return 0
+
+
+def print_run(
+    scenario: Scenario,
+    summary: dict[str, Any],
+    result: RunResult,
+    stopped: prec.PrecisionRun | None,
+) -> None:
+    """The table of ``acqsim run``: simulated means (95 % intervals) beside the closed forms.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission (its name titles the table).
+    summary : dict
+        :func:`acqsim.analysis.compare.run_summary` of the run.
+    result : RunResult
+        The run (shards run and reused).
+    stopped : PrecisionRun or None
+        The precision run, whose outcome is printed below the table.
+    """
     e, t = summary["energy_J"], summary["time_s"]
 
     def ci(m: float, s: float, scale: float = 1.0) -> str:
@@ -206,7 +252,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     print(table(title, rows))
     if stopped is not None:
-        state = "reached" if stopped.reached else f"NOT reached within the cap of {trials} trials"
+        cap = stopped.schedule[-1]
+        state = "reached" if stopped.reached else f"NOT reached within the cap of {cap} trials"
         print(
             f"precision: controlled 95 % half-width {stopped.achieved:.3%} of the mean energy "
             f"at {summary['trials']} trials (target {stopped.target:.3%}, {state}; "
@@ -214,4 +261,3 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     if result.shards_reused:
         print(f"resumed: {result.shards_reused} shard(s) reused, {result.shards_run} run")
-    return 0

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +25,30 @@ from acqsim.runner.manifest import ManifestWriter, dir_lock, reused_shards, run_
 from acqsim.runner.shards import TRIAL_COLUMNS, shard_name, shard_ranges, typed_trials
 from acqsim.scenario import Scenario
 
-__all__ = ["DEFAULT_SHARD", "RunResult", "run"]
+__all__ = ["DEFAULT_SHARD", "RunOptions", "RunResult", "run"]
 
 DEFAULT_SHARD = 25
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """The keyword options of :func:`run` after the scenario, trials, seed and directory.
+
+    For callers that run one configuration several times
+    (:func:`acqsim.analysis.precision.run_to_precision`, the CLI): ``run(...,
+    **options.keywords())``. The fields are :func:`run`'s keywords, with its defaults.
+    """
+
+    workers: int | None = 1
+    sampling: str = "windowed"
+    shard_size: int = DEFAULT_SHARD
+    dask: str | Any | None = None
+    overwrite: bool = False
+    quiet: bool = True
+
+    def keywords(self) -> dict[str, Any]:
+        """The options as keyword arguments of :func:`run`."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass

@@ -73,8 +73,8 @@ Modules: the design space and candidates in
 :mod:`~acqsim.analysis.design.batches`, the statistics of designs in
 :mod:`~acqsim.analysis.design.stats`, the search state in
 :mod:`~acqsim.analysis.design.search`, the figure in
-:mod:`~acqsim.analysis.design.figure`; this module holds the entry points
-and re-exports the public names of the others.
+:mod:`~acqsim.analysis.design.figure`; this module holds the settings
+(:class:`DesignSettings`) and the entry points.
 """
 
 from __future__ import annotations
@@ -83,6 +83,7 @@ import json
 import math
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +94,7 @@ from acqsim.analysis.design.search import Search
 from acqsim.analysis.design.space import (
     DEFAULT_PARAMS,
     Candidate,
+    Param,
     batch_seed,
     design_dir_name,
     design_space,
@@ -114,6 +116,7 @@ __all__ = [
     "DESCRIPTION",
     "OBJECTIVES",
     "RESULT",
+    "DesignSettings",
     "compare_designs",
     "default_batch",
     "optimize_simulated",
@@ -172,43 +175,22 @@ def default_batch(budget: int) -> int:
     return max(5, budget // 600)
 
 
-def optimize_simulated(
-    scenario: Scenario,
-    *,
-    budget: int,
-    params: Sequence[str] = DEFAULT_PARAMS,
-    objective: str = "energy",
-    time_cap_s: float | None = None,
-    seed: int | None = None,
-    out: str | Path | None = None,
-    batch: int | None = None,
-    rounds: int = 3,
-    validation: float = 0.25,
-    tolerance: float | None = None,
-    workers: int = 1,
-    dask: str | Any | None = None,
-    quiet: bool = True,
-    shard_size: int | None = None,
-    controlled: bool = True,
-) -> dict[str, Any]:
-    """Optimise the design parameters on the simulated mission (see the module docstring).
+@dataclass(frozen=True)
+class DesignSettings:
+    """What :func:`optimize_simulated` searches and how far: the settings its run directory keeps.
 
-    Parameters
+    Attributes
     ----------
-    scenario : Scenario
-        The mission (its mode is kept).
     budget : int
         Total trials (search + validation), a hard cap.
-    params : sequence of str
+    params : tuple of str
         Scenario keys searched (units as in the keys).
     objective : {"energy", "time"}
         Mean energy (J) or mean acquisition time (s).
     time_cap_s : float, optional
-        With ``energy``, candidates whose mean time exceeds it rank last.
+        With ``energy``, candidates whose mean time (s) exceeds it rank last.
     seed : int, optional
         Master seed (default: the scenario's ``run.seed``, else 0).
-    out : str or Path, optional
-        Directory for the batches and the result (None: no files, no resumption).
     batch : int, optional
         Trials a batch (default :func:`default_batch`).
     rounds : int
@@ -218,6 +200,104 @@ def optimize_simulated(
     tolerance : float, optional
         Stop refining once no candidate of a round can beat the leader by more
         than this fraction of its objective (95 % upper bound of the paired difference).
+    controlled : bool
+        Control-variate estimates (each candidate's sharp-threshold companion)
+        in the decisions and the output where defined; False: plain only.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first setting out of its range (``budget`` when it is too
+        small for eight batches).
+    """
+
+    budget: int
+    params: Sequence[str] = DEFAULT_PARAMS
+    objective: str = "energy"
+    time_cap_s: float | None = None
+    seed: int | None = None
+    batch: int | None = None
+    rounds: int = 3
+    validation: float = 0.25
+    tolerance: float | None = None
+    controlled: bool = True
+
+    def __post_init__(self) -> None:
+        """Check the settings (one :class:`ParameterError` naming the first bad one)."""
+        object.__setattr__(self, "params", tuple(self.params))
+        objective, time_cap_s = self.objective, self.time_cap_s
+        if objective not in OBJECTIVES:
+            raise ParameterError("objective", f"must be one of {', '.join(OBJECTIVES)}", objective)
+        if time_cap_s is not None and not (time_cap_s > 0 and math.isfinite(time_cap_s)):
+            raise ParameterError("time_cap_s", f"must be a positive number (got {time_cap_s:g})")
+        if time_cap_s is not None and objective != "energy":
+            raise ParameterError("time_cap_s", "applies to the energy objective only")
+        if self.budget < 1:
+            raise ParameterError("budget", f"must be >= 1 (got {self.budget})")
+        if self.rounds < 1:
+            raise ParameterError("rounds", f"must be >= 1 (got {self.rounds})")
+        if not 0.0 < self.validation < 1.0:
+            raise ParameterError("validation", f"must be in (0, 1) (got {self.validation})")
+        if self.tolerance is not None and not self.tolerance >= 0:
+            raise ParameterError("tolerance", f"must be >= 0 (got {self.tolerance})")
+        b = self.batch_size
+        if b < 2:
+            raise ParameterError("batch", f"must be >= 2 (got {b})")
+        if 8 * b > self.budget:
+            raise ParameterError(
+                "budget", f"too small for batches of {b} trials (at least {8 * b})", self.budget
+            )
+
+    @property
+    def batch_size(self) -> int:
+        """Trials a batch: ``batch``, else :func:`default_batch` of the budget."""
+        return default_batch(self.budget) if self.batch is None else int(self.batch)
+
+    def description(self, scenario: Scenario, space: list[Param], seed: int) -> dict[str, Any]:
+        """The run directory's ``_optimize.json``: the scenario and these settings.
+
+        ``seed`` is the master seed resolved against the scenario; a second
+        call resumes only if its description is equal.
+        """
+        return {
+            "kind": "acqsim-optimize",
+            "version": 1,
+            "scenario_hash": scenario.content_hash,
+            "scenario": scenario.values,
+            "params": [p.key for p in space],
+            "budget": int(self.budget),
+            "batch": self.batch_size,
+            "seed": int(seed),
+            "objective": self.objective,
+            "time_cap_s": self.time_cap_s,
+            "rounds": int(self.rounds),
+            "validation": self.validation,
+            "tolerance": self.tolerance,
+            **({} if self.controlled else {"controlled": False}),
+        }
+
+
+def optimize_simulated(
+    scenario: Scenario,
+    settings: DesignSettings | None = None,
+    *,
+    out: str | Path | None = None,
+    workers: int = 1,
+    dask: str | Any | None = None,
+    quiet: bool = True,
+    shard_size: int | None = None,
+    **search: Any,
+) -> dict[str, Any]:
+    """Optimise the design parameters on the simulated mission (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission (its mode is kept).
+    settings : DesignSettings, optional
+        What is searched and how far.
+    out : str or Path, optional
+        Directory for the batches and the result (None: no files, no resumption).
     workers : int
         Local worker processes running batches (1: in this process).
     dask : str or distributed.Client, optional
@@ -226,9 +306,9 @@ def optimize_simulated(
         No progress bar.
     shard_size : int, optional
         Trials a shard of each batch's run directory (default: the batch).
-    controlled : bool
-        Control-variate estimates (each candidate's sharp-threshold companion)
-        in the decisions and the output where defined; False: plain only.
+    **search
+        Fields of :class:`DesignSettings` (``budget=2000, rounds=2``), replacing
+        those of ``settings``, or all of them without it.
 
     Returns
     -------
@@ -241,72 +321,39 @@ def optimize_simulated(
         where defined (``estimate: "controlled"``, with ``correlation`` and
         ``variance_reduction``) and carries the plain one in ``plain``; where
         it is not, ``estimate: "plain"`` and ``note`` says why.
+
+    Raises
+    ------
+    ParameterError
+        Naming the setting or option out of its range, or ``out`` holding
+        another optimisation.
     """
     t0 = time.perf_counter()
-    if objective not in OBJECTIVES:
-        raise ParameterError("objective", f"must be one of {', '.join(OBJECTIVES)}", objective)
-    if time_cap_s is not None and not (time_cap_s > 0 and math.isfinite(time_cap_s)):
-        raise ParameterError("time_cap_s", f"must be a positive number (got {time_cap_s:g})")
-    if time_cap_s is not None and objective != "energy":
-        raise ParameterError("time_cap_s", "applies to the energy objective only")
-    if budget < 1:
-        raise ParameterError("budget", f"must be >= 1 (got {budget})")
-    if rounds < 1:
-        raise ParameterError("rounds", f"must be >= 1 (got {rounds})")
-    if not 0.0 < validation < 1.0:
-        raise ParameterError("validation", f"must be in (0, 1) (got {validation})")
-    if tolerance is not None and not tolerance >= 0:
-        raise ParameterError("tolerance", f"must be >= 0 (got {tolerance})")
-    b = default_batch(budget) if batch is None else int(batch)
-    if b < 2:
-        raise ParameterError("batch", f"must be >= 2 (got {b})")
-    if 8 * b > budget:
-        raise ParameterError(
-            "budget", f"too small for batches of {b} trials (at least {8 * b})", budget
-        )
-    seed = scenario.resolve_seed(seed)
-    space = design_space(scenario, list(params))
+    settings = DesignSettings(**search) if settings is None else replace(settings, **search)
+    seed = scenario.resolve_seed(settings.seed)
+    space = design_space(scenario, list(settings.params))
     root = Path(out) if out is not None else None
     if root is not None:
-        _prepare(
-            root,
-            {
-                "kind": "acqsim-optimize",
-                "version": 1,
-                "scenario_hash": scenario.content_hash,
-                "scenario": scenario.values,
-                "params": [p.key for p in space],
-                "budget": int(budget),
-                "batch": b,
-                "seed": int(seed),
-                "objective": objective,
-                "time_cap_s": time_cap_s,
-                "rounds": int(rounds),
-                "validation": validation,
-                "tolerance": tolerance,
-                **({} if controlled else {"controlled": False}),
-            },
-        )
+        _prepare(root, settings.description(scenario, space, seed))
     analytic = optimize_numeric(scenario)
-    shard = shard_size or b
-    bar = ProgressBar("optimize trials", budget, quiet=quiet)
+    bar = ProgressBar("optimize trials", settings.budget, quiet=quiet)
     try:
         with Executor(max(1, workers), dask) as ex:
             s = Search(
                 scenario,
                 space,
-                budget=budget,
-                batch=b,
+                budget=settings.budget,
+                batch=settings.batch_size,
                 seed=seed,
-                objective=objective,
-                time_cap_s=time_cap_s,
+                objective=settings.objective,
+                time_cap_s=settings.time_cap_s,
                 root=root,
                 executor=ex,
                 bar=bar,
-                shard_size=shard,
-                controlled=controlled,
+                shard_size=shard_size or settings.batch_size,
+                controlled=settings.controlled,
             )
-            result = _optimize(s, analytic, rounds, validation, tolerance)
+            result = _optimize(s, analytic, settings)
     finally:
         bar.stop()
     result["wall_s"] = time.perf_counter() - t0
@@ -315,13 +362,7 @@ def optimize_simulated(
     return result
 
 
-def _optimize(
-    s: Search,
-    analytic: dict[str, Any],
-    rounds: int,
-    validation: float,
-    tolerance: float | None,
-) -> dict[str, Any]:
+def _optimize(s: Search, analytic: dict[str, Any], settings: DesignSettings) -> dict[str, Any]:
     """The rounds, the validation and the result of :func:`optimize_simulated`.
 
     Parameters
@@ -330,12 +371,8 @@ def _optimize(
         The search state (candidates, executor, budget).
     analytic : dict
         The closed-form optimum (:func:`acqsim.theory.optimize_numeric`).
-    rounds : int
-        Grid refinements.
-    validation : float
-        Share of the budget kept for the validation.
-    tolerance : float or None
-        The early-stopping tolerance (fraction of the leader's objective).
+    settings : DesignSettings
+        The rounds, the validation share and the early-stopping tolerance.
 
     Returns
     -------
@@ -349,108 +386,17 @@ def _optimize(
     """
     start = {p.key: p.start for p in s.params}
     origin = s.candidate(start)
-    selection_budget = int(s.budget * (1.0 - validation))
-    centre = start
-    leader = origin
-    record: list[dict[str, Any]] = []
-    stop = "budget"
-    for r in range(rounds):
-        s.stage = f"round {r + 1}/{rounds}"
-        grid = s.grid(centre, 0.5**r)
-        left = selection_budget - s.used
-        share = left // (rounds - r)
-        if share < s.batch:
-            break
-        used0 = s.used
-        incumbent = leader
-        winner, n = s.halving(grid, (2 * share) // 3)
-        entry: dict[str, Any] = {
-            "round": r + 1,
-            "step_scale": 0.5**r,
-            "candidates": len(grid),
-            "halving_winner": dict(winner.params),
-            "halving_batches": n,
-        }
-        if winner is not incumbent:
-            # confirm on batches neither has used in a decision: no selection bias
-            first = max(max(winner.selection, default=-1), max(incumbent.selection, default=-1)) + 1
-            m = (share - (s.used - used0)) // (2 * s.batch)
-            if m >= 1:
-                fresh = list(range(first, first + m))
-                s.ensure([(c, "sel", b) for c in (winner, incumbent) for b in fresh])
-                diff = s.paired(incumbent, winner, fresh)
-                entry["confirmation"] = {
-                    "batches": [fresh[0], fresh[-1] + 1],
-                    "incumbent_minus_winner": diff,
-                }
-                if s.better(winner, incumbent, fresh):
-                    leader = winner
-            else:
-                entry["confirmation"] = None  # no budget left: the incumbent stays
-        centre = leader.params
-        entry["leader"] = dict(leader.params)
-        entry["trials_used"] = s.used
-        record.append(entry)
-        if tolerance is not None and s.close_enough(leader, grid, tolerance):
-            stop = "tolerance"
-            break
-    # validation: fresh batches for the leader and the analytic optimum, paired
-    s.stage = "validation"
-    pair = [leader] if leader is origin else [leader, origin]
-    n_val = (s.budget - s.used) // (len(pair) * s.batch)
-    if n_val < 1:
-        raise ParameterError(
-            "budget", "nothing left for the validation batches; raise the budget", s.budget
-        )
-    s.ensure([(c, "val", b) for c in pair for b in range(n_val)])
-    val = list(range(n_val))
-    cv = s.cv
+    leader, record, stop = _search_rounds(s, start, origin, settings)
+    val, n_val, pair = _validation(s, leader, origin)
     ref = max(s.cands.values(), key=lambda c: (len(c.selection), -c.index))
     means = adjusted_means(list(s.cands.values()), ref, s.objective)
     surface = fit_surface(s.params, list(s.cands.values()), means)
-    explored = []
-    for c in s.cands.values():
-        mean, se, se_paired = means.get(c.index, (math.nan, math.nan, math.nan))
-        own = sorted(c.selection)
-        point: dict[str, Any] = {
-            "index": c.index,
-            "parameters": dict(c.params),
-            "trials": len(c.selection) * s.batch,
-            f"{s.objective}_adjusted": {
-                "mean": mean,
-                "sem": se,
-                "ci95": [mean - Z95 * se, mean + Z95 * se],
-                "paired_sem": se_paired,
-            },
-            "analytic_energy_J": closed_form_energy(s.scenario, c.params),
-            "dir": c.dir,
-        }
-        if own:
-            point["energy_J"] = cv.mean(c, "sel", own, "energy_J")
-            point["time_s"] = cv.mean(c, "sel", own, "time_s")
-        for name, other in (("minus_analytic", origin), ("minus_leader", leader)):
-            common = sorted(set(own) & set(other.selection))
-            if common:
-                point[name] = {
-                    q: cv.difference(c, other, "sel", common, q) for q in ("energy_J", "time_s")
-                }
-        why = cv.reason(c)
-        if why is not None:
-            point["cv_note"] = why
-        explored.append(point)
-    sim: dict[str, Any] = {
-        "parameters": dict(leader.params),
-        "energy_J": cv.mean(leader, "val", val, "energy_J"),
-        "time_s": cv.mean(leader, "val", val, "time_s"),
-    }
-    if s.time_cap_s is not None:
-        sim["time_cap_s"] = s.time_cap_s
-        sim["meets_time_cap"] = bool(sim["time_s"]["mean"] <= s.time_cap_s)
-    fallbacks = sorted({e["cv_note"] for e in explored if "cv_note" in e})
+    explored = [_explored_point(s, c, means, origin, leader) for c in s.cands.values()]
+    cv = s.cv
     return {
         "analytic": analytic,
         "analytic_parameters": dict(origin.params),
-        "simulated": sim,
+        "simulated": _simulated_optimum(s, leader, val),
         "analytic_resimulated": {
             "parameters": dict(origin.params),
             "energy_J": cv.mean(origin, "val", val, "energy_J"),
@@ -467,7 +413,7 @@ def _optimize(
                 "halving_rungs_ranked_on": {
                     k: s.ranked_by.count(k) for k in ("controlled", "plain")
                 },
-                "fallbacks": fallbacks,
+                "fallbacks": sorted({e["cv_note"] for e in explored if "cv_note" in e}),
             },
             "objective": s.objective,
             "budget": s.budget,
@@ -495,6 +441,143 @@ def _optimize(
             else {"centre_z": list(surface.centre), "coefficients": list(surface.coef)},
         },
     }
+
+
+def _search_rounds(
+    s: Search, start: dict[str, float], origin: Candidate, settings: DesignSettings
+) -> tuple[Candidate, list[dict[str, Any]], str]:
+    """The rounds of the search from the analytic optimum (``start``, its candidate
+    ``origin``): (leader, record, stop).
+
+    Round ``r`` spends its share of what is left of the selection budget on a
+    halving of the grid around the leader, then the winner meets the
+    incumbent (:func:`_confirm`). ``stop`` is ``budget`` or ``tolerance``
+    (no candidate of the last round can beat the leader by more than it).
+    """
+    rounds, tolerance = settings.rounds, settings.tolerance
+    selection_budget = int(s.budget * (1.0 - settings.validation))
+    centre = start
+    leader = origin
+    record: list[dict[str, Any]] = []
+    for r in range(rounds):
+        s.stage = f"round {r + 1}/{rounds}"
+        grid = s.grid(centre, 0.5**r)
+        share = (selection_budget - s.used) // (rounds - r)
+        if share < s.batch:
+            break
+        used0 = s.used
+        incumbent = leader
+        winner, n = s.halving(grid, (2 * share) // 3)
+        entry: dict[str, Any] = {
+            "round": r + 1,
+            "step_scale": 0.5**r,
+            "candidates": len(grid),
+            "halving_winner": dict(winner.params),
+            "halving_batches": n,
+        }
+        if winner is not incumbent:
+            entry["confirmation"], leader = _confirm(s, winner, incumbent, share - (s.used - used0))
+        centre = leader.params
+        entry["leader"] = dict(leader.params)
+        entry["trials_used"] = s.used
+        record.append(entry)
+        if tolerance is not None and s.close_enough(leader, grid, tolerance):
+            return leader, record, "tolerance"
+    return leader, record, "budget"
+
+
+def _confirm(
+    s: Search, winner: Candidate, incumbent: Candidate, left: int
+) -> tuple[dict[str, Any] | None, Candidate]:
+    """The halving's winner against the incumbent on fresh batches, within ``left`` trials.
+
+    The batches are new to both (never used in a decision: no selection
+    bias). Returns the confirmation record (None: no budget left, the
+    incumbent stays) and the leader after it.
+    """
+    first = max(max(winner.selection, default=-1), max(incumbent.selection, default=-1)) + 1
+    m = left // (2 * s.batch)
+    if m < 1:
+        return None, incumbent
+    fresh = list(range(first, first + m))
+    s.ensure([(c, "sel", b) for c in (winner, incumbent) for b in fresh])
+    diff = s.paired(incumbent, winner, fresh)
+    confirmation = {"batches": [fresh[0], fresh[-1] + 1], "incumbent_minus_winner": diff}
+    return confirmation, winner if s.better(winner, incumbent, fresh) else incumbent
+
+
+def _validation(
+    s: Search, leader: Candidate, origin: Candidate
+) -> tuple[list[int], int, list[Candidate]]:
+    """Fresh batches for the leader and the analytic optimum, paired: (batches, count, pair).
+
+    Raises
+    ------
+    ParameterError
+        If no budget is left for one validation batch.
+    """
+    s.stage = "validation"
+    pair = [leader] if leader is origin else [leader, origin]
+    n_val = (s.budget - s.used) // (len(pair) * s.batch)
+    if n_val < 1:
+        raise ParameterError(
+            "budget", "nothing left for the validation batches; raise the budget", s.budget
+        )
+    s.ensure([(c, "val", b) for c in pair for b in range(n_val)])
+    return list(range(n_val)), n_val, pair
+
+
+def _explored_point(
+    s: Search,
+    c: Candidate,
+    means: dict[int, tuple[float, float, float]],
+    origin: Candidate,
+    leader: Candidate,
+) -> dict[str, Any]:
+    """One explored candidate: its CRN-adjusted mean, its own estimates, its paired differences
+    with the analytic optimum and the leader, and why its controlled estimates fell back."""
+    cv = s.cv
+    mean, se, se_paired = means.get(c.index, (math.nan, math.nan, math.nan))
+    own = sorted(c.selection)
+    point: dict[str, Any] = {
+        "index": c.index,
+        "parameters": dict(c.params),
+        "trials": len(c.selection) * s.batch,
+        f"{s.objective}_adjusted": {
+            "mean": mean,
+            "sem": se,
+            "ci95": [mean - Z95 * se, mean + Z95 * se],
+            "paired_sem": se_paired,
+        },
+        "analytic_energy_J": closed_form_energy(s.scenario, c.params),
+        "dir": c.dir,
+    }
+    if own:
+        point["energy_J"] = cv.mean(c, "sel", own, "energy_J")
+        point["time_s"] = cv.mean(c, "sel", own, "time_s")
+    for name, other in (("minus_analytic", origin), ("minus_leader", leader)):
+        common = sorted(set(own) & set(other.selection))
+        if common:
+            point[name] = {
+                q: cv.difference(c, other, "sel", common, q) for q in ("energy_J", "time_s")
+            }
+    why = cv.reason(c)
+    if why is not None:
+        point["cv_note"] = why
+    return point
+
+
+def _simulated_optimum(s: Search, leader: Candidate, val: list[int]) -> dict[str, Any]:
+    """The leader on the validation batches ``val``; whether it meets the time cap."""
+    sim: dict[str, Any] = {
+        "parameters": dict(leader.params),
+        "energy_J": s.cv.mean(leader, "val", val, "energy_J"),
+        "time_s": s.cv.mean(leader, "val", val, "time_s"),
+    }
+    if s.time_cap_s is not None:
+        sim["time_cap_s"] = s.time_cap_s
+        sim["meets_time_cap"] = bool(sim["time_s"]["mean"] <= s.time_cap_s)
+    return sim
 
 
 # ------------------------------------------------------------ comparison ---
