@@ -21,18 +21,20 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from acqsim.analysis.design.batches import Executor
 from acqsim.analysis.design.figure import optimize_figure
-from acqsim.analysis.design.optimize import optimize_simulated
+from acqsim.analysis.design.optimize import DesignSettings, optimize_simulated
 from acqsim.analysis.design.space import Candidate, batch_seed, design_space
 from acqsim.analysis.design.stats import adjusted_means
 from acqsim.cli import main
-from acqsim.errors import ParameterError
+from acqsim.errors import InputError, ParameterError
 from acqsim.io.eventlog import read_events
 from acqsim.runner.run import run
 from acqsim.scenario import load_scenario
@@ -196,3 +198,23 @@ def test_executors_agree(tmp_path: Path) -> None:
     for other in (two, on_dask):
         for key in ("simulated", "analytic_resimulated", "saving_J", "trials"):
             assert other[key] == one[key], key
+
+
+def test_design_settings_are_checked_on_construction() -> None:
+    settings = DesignSettings(budget=400, batch=10)
+    assert settings.batch_size == 10 and settings.params == tuple(settings.params)
+    assert DesignSettings(budget=6000).batch_size == 10  # default_batch: budget / 600
+    with pytest.raises(ParameterError, match=r"^budget 50: too small for batches of 10 trials"):
+        DesignSettings(budget=50, batch=10)
+    with pytest.raises(ParameterError, match=r"^time_cap_s applies to the energy objective"):
+        DesignSettings(budget=400, objective="time", time_cap_s=60.0)
+    with pytest.raises(ParameterError, match=r"^rounds must be >= 1"):
+        DesignSettings(budget=400, rounds=0)
+
+
+def test_design_dask_missing_is_the_runners_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The design batches connect through the runner's connector: the same one-line error."""
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import fails
+    with pytest.raises(InputError, match=r"^dask needs the dask extra, not installed"):
+        with Executor(1, "tcp://127.0.0.1:1"):
+            pass

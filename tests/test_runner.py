@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import shutil
 import sys
 from pathlib import Path
@@ -12,9 +13,10 @@ from acqsim.atomic import temp_path
 from acqsim.engine.config import EngineConfig
 from acqsim.errors import InputError
 from acqsim.io.eventlog import read_events
+from acqsim.progress import ProgressBar
 from acqsim.runner import shards as runner_shards
 from acqsim.runner.manifest import MANIFEST
-from acqsim.runner.run import run
+from acqsim.runner.run import RunOptions, run
 from acqsim.runner.shards import (
     TRIAL_COLUMNS,
     run_shard,
@@ -101,3 +103,29 @@ def test_library_errors_name_the_parameter(tmp_path: Path) -> None:
     (tmp_path / "f").write_text("")
     with pytest.raises(InputError, match=r"^out .*/f: exists and is not a directory$"):
         run(fast_scenario(), trials=1, out=tmp_path / "f")
+
+
+def test_progress_bar_only_on_a_terminal(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    quiet = ProgressBar("trials", 10, quiet=True, completed=2)
+    quiet.advance(3)  # does nothing visible, counts all the same
+    quiet.stop()
+    assert not quiet.active and quiet.done == 5
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    bar = ProgressBar("trials", 10, quiet=False, completed=2)
+    assert bar.active
+    bar.advance(3)
+    assert bar.done == 5 and bar.ran == 3
+    bar.update(7, "round 1/3")
+    assert bar.done == 7
+    bar.stop()
+    capsys.readouterr()
+
+
+def test_run_options_are_runs_keywords() -> None:
+    """RunOptions mirrors run's keyword options, with the same defaults."""
+    params = inspect.signature(run).parameters
+    for name, value in RunOptions().keywords().items():
+        assert params[name].kind is inspect.Parameter.KEYWORD_ONLY
+        assert params[name].default == value, name

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ import pandas as pd
 from acqsim.engine.config import EngineConfig
 from acqsim.errors import ParameterError
 from acqsim.progress import ProgressBar
-from acqsim.runner.executors import execute, in_process
+from acqsim.runner.executors import Shard, execute, in_process
 from acqsim.runner.manifest import ManifestWriter, dir_lock, reused_shards, run_manifest
 from acqsim.runner.shards import TRIAL_COLUMNS, shard_name, shard_ranges, typed_trials
 from acqsim.scenario import Scenario
@@ -163,9 +163,12 @@ def run(
             ranges = [(a, b) for a, b in ranges if a < limit]
         todo = [r for r in ranges if r not in done]
         bar = ProgressBar("trials", n, quiet=quiet, completed=sum(b - a for a, b in done))
-        fresh, cpu_s = _run_shards(
-            todo, scenario.values, cfg, out_path, workers, dask, writer, bar, on_shard
-        )
+        # in this process the bar moves trial by trial, otherwise shard by shard
+        local = in_process(todo, workers, dask)
+        per_trial = bar.advance if bar.active and local else None
+        out_str = None if out_path is None else str(out_path)
+        shards = execute(todo, scenario.values, cfg, out_str, workers, dask, per_trial)
+        fresh, cpu_s = _collect(shards, writer, bar, not local, on_shard)
         return RunResult(
             trials=_trial_table(ranges, done, fresh),
             config=cfg,
@@ -198,36 +201,30 @@ def _checked(
     return n, master
 
 
-def _run_shards(
-    todo: list[tuple[int, int]],
-    values: dict[str, Any],
-    cfg: EngineConfig,
-    out: Path | None,
-    workers: int | None,
-    dask: str | Any | None,
+def _collect(
+    shards: Iterator[Shard],
     writer: ManifestWriter | None,
     bar: ProgressBar,
+    per_shard: bool,
     on_shard: Callable[[int, int], None] | None,
 ) -> tuple[dict[tuple[int, int], list[dict[str, Any]]], float]:
-    """Run the shards ``todo``: their per-trial rows by range, and the CPU seconds they took.
+    """Run ``shards`` (:func:`~acqsim.runner.executors.execute`): their per-trial rows by
+    range, and the CPU seconds they took.
 
-    Each finished shard goes into the manifest (``writer``), moves the bar and
-    is reported to ``on_shard``; the manifest is brought up to date and the
-    bar removed however the run ends.
+    Each finished shard goes into the manifest (``writer``), moves the bar
+    (``per_shard``: else it moves trial by trial) and is reported to
+    ``on_shard``; the manifest is brought up to date and the bar removed
+    however the run ends.
     """
-    # in this process the bar moves trial by trial, otherwise shard by shard
-    local = in_process(todo, workers, dask)
-    per_trial = bar.advance if bar.active and local else None
     fresh: dict[tuple[int, int], list[dict[str, Any]]] = {}
     cpu_s = 0.0
-    out_str = None if out is None else str(out)
     try:
-        for (a, b), rows, cpu in execute(todo, values, cfg, out_str, workers, dask, per_trial):
+        for (a, b), rows, cpu in shards:
             fresh[(a, b)] = rows
             cpu_s += cpu
             if writer is not None:
                 writer.add(shard_name(a, b))
-            if not local:
+            if per_shard:
                 bar.advance(b - a)
             if on_shard is not None:
                 on_shard(a, b)
