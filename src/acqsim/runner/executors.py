@@ -12,6 +12,7 @@ identical whichever runs them.
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing as mp
 import os
 import threading
@@ -79,16 +80,18 @@ def execute(
     """Run the shards; yields (range, rows, CPU s) as shards finish (in any order)."""
     if not todo:
         return
+    # one shard of this run, by its trial range: the same function whoever runs it
+    shard = functools.partial(_timed_shard, values, out=out, cfg=cfg)
     if dask is not None:
-        yield from _execute_dask(todo, values, cfg, out, dask)
+        yield from _execute_dask(todo, shard, dask)
         return
     if in_process(todo, workers, dask):
         for a, b in todo:
-            yield ((a, b), *_timed_shard(values, a, b, out, cfg, progress))
+            yield ((a, b), *shard(a, b, progress=progress))
         return
     with worker_pool(min(worker_count(workers), len(todo))) as pool:
         futures: dict[Future[tuple[list[dict[str, Any]], float]], tuple[int, int]] = {
-            pool.submit(_timed_shard, values, a, b, out, cfg): (a, b) for a, b in todo
+            pool.submit(shard, a, b): (a, b) for a, b in todo
         }
         for fut in as_completed(futures):
             yield (futures[fut], *fut.result())
@@ -213,22 +216,21 @@ def dask_completed(futures: Iterable[DaskFuture]) -> Iterator[DaskFuture]:
 
 def _execute_dask(
     todo: list[tuple[int, int]],
-    values: dict[str, Any],
-    cfg: EngineConfig,
-    out: str | None,
+    shard: Callable[[int, int], tuple[list[dict[str, Any]], float]],
     dask: str | Any,
 ) -> Iterator[Shard]:
-    """Run the shards on a Dask cluster (``dask``: scheduler address or Client).
+    """Run ``shard(start, stop)`` of each range on a Dask cluster (``dask``: scheduler
+    address or Client).
 
-    With ``out`` set, every worker writes its shards into that directory, so
-    it must be on a file system the workers share with this process.
+    With an output directory, every worker writes its shards into it, so it
+    must be on a file system the workers share with this process.
     """
     with dask_client(dask) as client:
         tag = uuid.uuid4().hex[:12]  # task names unique to this run, shown on the dashboard
         futures: dict[DaskFuture, tuple[int, int]] = {}
         for a, b in todo:
             key = f"acqsim-shard-{a}-{b}-{tag}"
-            fut = client.submit(_timed_shard, values, a, b, out, cfg, key=key, pure=False)
+            fut = client.submit(shard, a, b, key=key, pure=False)
             futures[fut] = (a, b)
         for fut in dask_completed(futures):
             rows, cpu = fut.result()
