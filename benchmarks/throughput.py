@@ -87,12 +87,14 @@ import numpy as np
 import pandas as pd
 import scipy
 
-from acqsim import runner, streams
+from acqsim import streams
 from acqsim.engine import config, link, mission
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.link import LinkField
 from acqsim.engine.mission import simulate_trial
 from acqsim.io.events import EventRecorder
+from acqsim.runner.run import run
+from acqsim.runner.shards import TRIAL_COLUMNS, tune_allocator
 from acqsim.scan import passes
 from acqsim.scenario import Scenario, load_scenario
 from acqsim.version import __version__
@@ -327,7 +329,7 @@ def timed_run(scenario: Scenario, trials: int, workers: int, shard: int, **kw: A
     # cached per process after the first call), as a long run amortises it
     EngineConfig.from_scenario(scenario, sampling=kw.get("sampling", "windowed"), seed=SEED)
     t = time.perf_counter()
-    res = runner.run(scenario, trials=trials, seed=SEED, workers=workers, shard_size=shard, **kw)
+    res = run(scenario, trials=trials, seed=SEED, workers=workers, shard_size=shard, **kw)
     res.wall_s = time.perf_counter() - t
     return res
 
@@ -415,7 +417,7 @@ def full_vs_windowed(base: Scenario, trials: int) -> dict[str, Any]:
     w, f = out["windowed"], out["full"]
     out["wall_ratio_full_over_windowed"] = f["wall_s"] / w["wall_s"]
     out["samples_ratio_full_over_windowed"] = f["samples_per_trial"] / w["samples_per_trial"]
-    cols = [c for c in runner.TRIAL_COLUMNS if c != "samples"]
+    cols = [c for c in TRIAL_COLUMNS if c != "samples"]
     out["identical_results"] = tables["windowed"][cols].equals(tables["full"][cols])
     return out
 
@@ -694,7 +696,7 @@ def main(argv: list[str] | None = None) -> int:
     t_all = time.perf_counter()
     load0 = _loadavg()
     base = load_scenario(TABLE1)
-    tuned = runner.tune_allocator()
+    tuned = tune_allocator()
 
     def step(label: str, fn: Callable[[], Any]) -> Any:
         t = time.perf_counter()
