@@ -11,20 +11,27 @@ from typing import Any
 from acqsim.analysis import precision as prec
 from acqsim.analysis.compare import run_summary
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
-from acqsim.cli.options import add_scenario_args, as_flags, positive_int, scenario_of, seed
+from acqsim.cli.options import (
+    RUN_OPTION_FLAGS,
+    add_run_options,
+    add_scenario_args,
+    as_flags,
+    positive_int,
+    scenario_of,
+    workers_of,
+)
 from acqsim.errors import InputError
 from acqsim.runner.checks import check_engine_inputs, scenario_warnings
-from acqsim.runner.run import DEFAULT_SHARD, run
+from acqsim.runner.run import DEFAULT_SHARD, RunOptions, RunResult, run
 from acqsim.scenario import Scenario
 
-__all__ = ["cmd_run", "register"]
+__all__ = ["cmd_run", "print_run", "register", "simulate"]
 
 RUN_FLAGS = {
     "trials": "--trials",
-    "seed": "--seed",
     "shard_size": "--shard-size",
     "out": "--out",
-    "dask": "--dask",
+    **RUN_OPTION_FLAGS,
 }
 
 
@@ -33,21 +40,10 @@ def register(sub: Any) -> None:
     p = sub.add_parser("run", help="simulate trials and compare with the prediction")
     add_scenario_args(p)
     p.add_argument("--trials", type=positive_int("--trials"), help="trials (default: run.trials)")
-    p.add_argument("--seed", type=seed, help="master seed (default: run.seed)")
     p.add_argument(
         "--out", help="run directory (default: runs/<scenario>-<hash>-s<seed>-n<trials>)"
     )
-    p.add_argument(
-        "--workers",
-        type=positive_int("--workers"),
-        help="local worker processes (default: all cores; 1: in this process)",
-    )
-    p.add_argument(
-        "--dask",
-        metavar="ADDRESS",
-        help="run the shards on a Dask scheduler (e.g. tcp://host:8786; --workers is then "
-        "ignored and --out must be a directory the Dask workers share)",
-    )
+    add_run_options(p, dask="shards")
     p.add_argument("--sampling", choices=("windowed", "full"), default="windowed")
     p.add_argument(
         "--shard-size", type=positive_int("--shard-size"), default=None, help="trials per shard"
@@ -65,7 +61,6 @@ def register(sub: Any) -> None:
         help="with --precision: trials before the first check (default 200)",
     )
     p.add_argument("--overwrite", action="store_true", help="replace a different run in --out")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=cmd_run)
 
 
@@ -131,6 +126,40 @@ def _cv_rows(e: dict[str, Any], t: dict[str, Any]) -> list[tuple[str, ...]]:
 def cmd_run(args: argparse.Namespace) -> int:
     """``acqsim run``: simulate, then print the simulated means beside the closed form."""
     scenario = scenario_of(args)
+    result, stopped = simulate(scenario, args)
+    summary = run_summary(result)
+    if stopped is not None:
+        summary["precision"] = stopped.achieved
+        summary["precision_run"] = stopped.to_dict()
+    if args.json:
+        print(dump_json(summary))
+    else:
+        print_run(scenario, summary, result, stopped)
+    return 0
+
+
+def simulate(
+    scenario: Scenario, args: argparse.Namespace
+) -> tuple[RunResult, prec.PrecisionRun | None]:
+    """The run ``acqsim run`` asks for: ``--trials`` trials, or to ``--precision``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission (``--set`` applied).
+    args : argparse.Namespace
+        The parsed flags of ``acqsim run``.
+
+    Returns
+    -------
+    RunResult, PrecisionRun or None
+        The run, and the precision run it is the end of (None without ``--precision``).
+
+    Raises
+    ------
+    InputError
+        One line naming the flag (library errors, an unwritable ``--out``).
+    """
     target = None if args.precision is None else prec.parse_precision(args.precision)
     if args.pilot is not None and target is None:
         raise InputError("--pilot: only with --precision")
@@ -138,36 +167,48 @@ def cmd_run(args: argparse.Namespace) -> int:
     seed = scenario.resolve_seed(args.seed)
     out = Path(args.out) if args.out else default_out(scenario, seed, trials, args.sampling)
     check_engine_inputs(scenario)
-    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
-    print_warnings(scenario_warnings(scenario, args.sampling, workers=1 if args.dask else workers))
-    options: dict[str, Any] = {
-        "seed": seed,
-        "out": out,
-        "workers": args.workers,
-        "sampling": args.sampling,
-        "shard_size": args.shard_size or DEFAULT_SHARD,
-        "dask": args.dask,
-        "overwrite": args.overwrite,
-        "quiet": args.quiet or args.json,
-    }
-    stopped = None
+    workers = 1 if args.dask else workers_of(args)
+    print_warnings(scenario_warnings(scenario, args.sampling, workers=workers))
+    options = RunOptions(
+        workers=args.workers,
+        sampling=args.sampling,
+        shard_size=args.shard_size or DEFAULT_SHARD,
+        dask=args.dask,
+        overwrite=args.overwrite,
+        quiet=args.quiet or args.json,
+    )
     try:
         with as_flags(**RUN_FLAGS, pilot="--pilot", target="--precision"):
             if target is None:
-                result = run(scenario, trials=trials, **options)
-            else:
-                pilot = prec.DEFAULT_PILOT if args.pilot is None else args.pilot
-                stopped = prec.run_to_precision(scenario, target, trials, pilot=pilot, **options)
-                result = stopped.result
+                return run(scenario, trials, seed, out, **options.keywords()), None
+            pilot = prec.DEFAULT_PILOT if args.pilot is None else args.pilot
+            stopped = prec.run_to_precision(
+                scenario, target, trials, pilot=pilot, seed=seed, out=out, options=options
+            )
+            return stopped.result, stopped
     except OSError as exc:
         raise os_error(out, exc) from None
-    summary = run_summary(result)
-    if stopped is not None:
-        summary["precision"] = stopped.achieved
-        summary["precision_run"] = stopped.to_dict()
-    if args.json:
-        print(dump_json(summary))
-        return 0
+
+
+def print_run(
+    scenario: Scenario,
+    summary: dict[str, Any],
+    result: RunResult,
+    stopped: prec.PrecisionRun | None,
+) -> None:
+    """The table of ``acqsim run``: simulated means (95 % intervals) beside the closed forms.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The mission (its name titles the table).
+    summary : dict
+        :func:`acqsim.analysis.compare.run_summary` of the run.
+    result : RunResult
+        The run (shards run and reused).
+    stopped : PrecisionRun or None
+        The precision run, whose outcome is printed below the table.
+    """
     e, t = summary["energy_J"], summary["time_s"]
 
     def ci(m: float, s: float, scale: float = 1.0) -> str:
@@ -211,7 +252,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     print(table(title, rows))
     if stopped is not None:
-        state = "reached" if stopped.reached else f"NOT reached within the cap of {trials} trials"
+        cap = stopped.schedule[-1]
+        state = "reached" if stopped.reached else f"NOT reached within the cap of {cap} trials"
         print(
             f"precision: controlled 95 % half-width {stopped.achieved:.3%} of the mean energy "
             f"at {summary['trials']} trials (target {stopped.target:.3%}, {state}; "
@@ -219,4 +261,3 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     if result.shards_reused:
         print(f"resumed: {result.shards_reused} shard(s) reused, {result.shards_run} run")
-    return 0
