@@ -19,7 +19,15 @@ import pytest
 from acqsim.cli import main
 from acqsim.physics.turbulence import gamma_gamma_from_rytov
 from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
-from acqsim.scenario.schema import SCHEMA, ScenarioError, apply_overrides, parse_override
+from acqsim.scenario.schema import (
+    SCHEMA,
+    UNIT_FACTORS,
+    ScenarioError,
+    apply_overrides,
+    parse_override,
+    to_si,
+    unit_of,
+)
 from paths import MEDIUM, WEAK
 
 MEDIUM_TEXT = MEDIUM.read_text(encoding="utf-8")
@@ -727,3 +735,88 @@ def test_range_edges(override: str, ok: bool) -> None:
         section_key = override.split("=")[0]
         with pytest.raises(ScenarioError, match=re.escape(section_key)):
             load_scenario(MEDIUM, [override])
+
+
+# ------------------------------------------------------------ unit suffixes ---
+
+# the keys whose names carry no unit: ratios, probabilities, counts, names
+DIMENSIONLESS = {
+    "name",
+    "mode",
+    "transmitter_loss",
+    "receiver_loss",
+    "split_ratio",
+    "field_detection_probability",
+    "snr_averaging",
+    "scale",
+    "alpha",
+    "beta",
+    "rytov_variance",
+    "psd_file",
+    "preset",
+    "redraw_each_field",
+    "coverage_factor",
+    "trials",
+    "seed",
+}
+
+
+def test_every_key_has_a_known_unit_suffix_or_none() -> None:
+    for section, keys in SCHEMA.items():
+        for key in keys:
+            unit = unit_of(key)
+            if key in DIMENSIONLESS:
+                assert unit == "", f"{section}.{key}"
+            else:
+                assert unit in UNIT_FACTORS or unit == "dB", f"{section}.{key}"
+    assert unit_of("speed_urad_per_s") == "urad_per_s"
+    assert unit_of("responsivity_A_per_W") == "A_per_W"
+    assert unit_of("snr_window_s") == "s"
+
+
+@pytest.mark.parametrize("path", [MEDIUM, WEAK])
+def test_si_accessors_are_the_written_out_products(path: Path) -> None:
+    """Each accessor is ``float(value) * factor`` to the bit (x * 1e-6, not x / 1e6)."""
+    s = load_scenario(path, ["pointing.bias_x_mrad=0.3"])
+    v = s.values
+    expected = {
+        "distance_m": float(v["link"]["distance_km"]) * 1e3,
+        "aperture_m": float(v["link"]["receiver_aperture_cm"]) * 1e-2,
+        "transmitter_loss": float(v["link"]["transmitter_loss"]),
+        "receiver_loss": float(v["link"]["receiver_loss"]),
+        "split_ratio": float(v["link"]["split_ratio"]),
+        "responsivity": float(v["detector"]["responsivity_A_per_W"]),
+        "noise_psd": (float(v["detector"]["noise_current_nA"]) * 1e-9) ** 2,
+        "local_oscillator_W": float(v["detector"]["local_oscillator_mW"]) * 1e-3,
+        "snr_threshold": float(10.0 ** (float(v["detector"]["snr_threshold_dB"]) / 10.0)),
+        "snr_window_s": float(v["detector"]["snr_window_s"]),
+        "sample_rate_Hz": float(v["detector"]["sample_rate_kHz"]) * 1e3,
+        "field_detection_probability": float(v["detector"]["field_detection_probability"]),
+        "turbulence_scale": float(v["turbulence"]["scale"]),
+        "coherence_time_s": float(v["turbulence"]["coherence_time_ms"]) * 1e-3,
+        "vibration_std": float(v["vibration"]["std_urad"]) * 1e-6,
+        "vibration_bandwidth_Hz": float(v["vibration"]["bandwidth_Hz"]),
+        "divergence": float(v["scan"]["divergence_urad"]) * 1e-6,
+        "pitch": float(v["scan"]["spiral_pitch_urad"]) * 1e-6,
+        "coverage": float(v["scan"]["coverage_factor"]),
+        "fou": float(v["scan"]["fou_mrad"]) * 1e-3,
+        "speed": float(v["scan"]["speed_urad_per_s"]) * 1e-6,
+        "reset_energy_J": float(v["reset"]["energy_J"]),
+        "reset_duration_s": float(v["reset"].get("duration_s", 0.0)),
+    }
+    for name, value in expected.items():
+        got = getattr(s, name)
+        assert type(got) is float and got == value, name
+    sx, sy, bx, by = s.pointing_error
+    assert bx == 0.3 * 1e-3 and by == 0.0
+    assert sx == sy == float(v["pointing"]["initial_error_std_mrad"]) * 1e-3
+    assert to_si("fou_mrad", 7) == 7.0 * 1e-3
+    # the class attribute is the accessor itself, with its key named in the doc
+    assert "scan.fou_mrad" in (type(s).fou.__doc__ or "")
+
+
+def test_optional_si_key_falls_back_to_its_default() -> None:
+    s = load_scenario(MEDIUM)
+    values = {sec: dict(body) for sec, body in s.values.items()}
+    values["reset"].pop("duration_s", None)
+    assert Scenario(values, s.source).reset_duration_s == 0.0

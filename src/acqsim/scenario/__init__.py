@@ -16,7 +16,7 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 from acqsim.physics.channel import LinkBudget
 from acqsim.physics.pointing import OffsetLaw
@@ -25,11 +25,13 @@ from acqsim.scenario.schema import (
     PRESET_DIR,
     ScenarioError,
     apply_overrides,
+    to_si,
     toml_value_error,
     validate,
 )
 
 __all__ = [
+    "SIValue",
     "Scenario",
     "design_transmit_power",
     "link_budget",
@@ -38,6 +40,43 @@ __all__ = [
 ]
 
 # -------------------------------------------------------------- scenario ---
+
+
+class SIValue:
+    """A :class:`Scenario` accessor: one key's value in SI, by its unit suffix.
+
+    The factor comes from the key's name (:func:`acqsim.scenario.schema.to_si`),
+    so ``SIValue("link", "distance_km")`` reads ``link.distance_km`` in m.
+
+    Parameters
+    ----------
+    section, key : str
+        The key in :data:`acqsim.scenario.schema.SCHEMA`.
+    doc : str
+        What the quantity is, with its SI unit.
+    default : float, optional
+        The value (in the key's unit) when the key is absent; without one an
+        absent key raises ``KeyError``.
+    """
+
+    def __init__(self, section: str, key: str, doc: str, default: float | None = None) -> None:
+        self.section = section
+        self.key = key
+        self.default = default
+        self.__doc__ = f"{doc} (from ``{section}.{key}``)."
+
+    @overload
+    def __get__(self, obj: None, owner: type[Any] | None = None) -> SIValue: ...
+
+    @overload
+    def __get__(self, obj: Scenario, owner: type[Any] | None = None) -> float: ...
+
+    def __get__(self, obj: Scenario | None, owner: type[Any] | None = None) -> SIValue | float:
+        if obj is None:
+            return self
+        body = obj.values[self.section]
+        value = body[self.key] if self.default is None else body.get(self.key, self.default)
+        return to_si(self.key, value)
 
 
 @dataclass(frozen=True)
@@ -87,70 +126,47 @@ class Scenario:
         return str(self.values["mission"]["mode"])
 
     # -- link (SI)
-    @property
-    def distance_m(self) -> float:
-        return float(self.values["link"]["distance_km"]) * 1e3
+    distance_m = SIValue("link", "distance_km", "Link distance R (m)")
+    transmitter_loss = SIValue("link", "transmitter_loss", "Transmitter loss factor s_t (-)")
 
-    @property
-    def transmitter_loss(self) -> float:
-        return float(self.values["link"]["transmitter_loss"])
+    receiver_loss = SIValue("link", "receiver_loss", "Receiver loss factor s_r (-)")
+    aperture_m = SIValue("link", "receiver_aperture_cm", "Receiver aperture diameter D_r (m)")
 
-    @property
-    def receiver_loss(self) -> float:
-        return float(self.values["link"]["receiver_loss"])
-
-    @property
-    def aperture_m(self) -> float:
-        return float(self.values["link"]["receiver_aperture_cm"]) * 1e-2
-
-    @property
-    def split_ratio(self) -> float:
-        return float(self.values["link"]["split_ratio"])
+    split_ratio = SIValue("link", "split_ratio", "Share of the beam split for acquisition s_s (-)")
 
     # -- detector (SI)
-    @property
-    def responsivity(self) -> float:
-        return float(self.values["detector"]["responsivity_A_per_W"])
+    responsivity = SIValue("detector", "responsivity_A_per_W", "Photoelectric response R_r (A/W)")
 
     @property
     def noise_psd(self) -> float:
         """N0 = sigma_n^2 in A^2 (seed paper, after eq. 1)."""
-        return (float(self.values["detector"]["noise_current_nA"]) * 1e-9) ** 2
+        return to_si("noise_current_nA", self.values["detector"]["noise_current_nA"]) ** 2
 
-    @property
-    def local_oscillator_W(self) -> float:
-        return float(self.values["detector"]["local_oscillator_mW"]) * 1e-3
+    local_oscillator_W = SIValue(
+        "detector", "local_oscillator_mW", "Local oscillator power P_L (W)"
+    )
+    snr_threshold = SIValue(
+        "detector", "snr_threshold_dB", "Average-SNR threshold Q-bar, linear (10 dB -> 10)"
+    )
+    snr_window_s = SIValue("detector", "snr_window_s", "Averaging time T_stat (s)")
 
-    @property
-    def snr_threshold(self) -> float:
-        """Q-bar, linear (10 dB -> 10)."""
-        return float(10.0 ** (float(self.values["detector"]["snr_threshold_dB"]) / 10.0))
-
-    @property
-    def snr_window_s(self) -> float:
-        return float(self.values["detector"]["snr_window_s"])
-
-    @property
-    def sample_rate_Hz(self) -> float:
-        return float(self.values["detector"]["sample_rate_kHz"]) * 1e3
+    sample_rate_Hz = SIValue("detector", "sample_rate_kHz", "Detector sample rate f_s (Hz)")
 
     @property
     def window_samples(self) -> int:
         """Detector samples per averaging window, round(T_stat * f_s) >= 1."""
         return max(1, round(self.snr_window_s * self.sample_rate_Hz))
 
-    @property
-    def field_detection_probability(self) -> float:
-        return float(self.values["detector"]["field_detection_probability"])
+    field_detection_probability = SIValue(
+        "detector", "field_detection_probability", "Detection probability of a field P_V (-)"
+    )
 
     @property
     def snr_averaging(self) -> str:
         return str(self.values["detector"].get("snr_averaging", "sliding"))
 
     # -- turbulence
-    @property
-    def turbulence_scale(self) -> float:
-        return float(self.values["turbulence"]["scale"])
+    turbulence_scale = SIValue("turbulence", "scale", "Gamma-Gamma scale gamma = E[h_c] (-)")
 
     @property
     def turbulence_shape(self) -> tuple[float, float] | None:
@@ -164,18 +180,13 @@ class Scenario:
         a, b = gamma_gamma_from_rytov(rytov)
         return float(a), float(b)
 
-    @property
-    def coherence_time_s(self) -> float:
-        return float(self.values["turbulence"]["coherence_time_ms"]) * 1e-3
+    coherence_time_s = SIValue("turbulence", "coherence_time_ms", "Turbulence coherence time (s)")
 
     # -- vibration
-    @property
-    def vibration_std(self) -> float:
-        return float(self.values["vibration"]["std_urad"]) * 1e-6
-
-    @property
-    def vibration_bandwidth_Hz(self) -> float:
-        return float(self.values["vibration"]["bandwidth_Hz"])
+    vibration_std = SIValue("vibration", "std_urad", "Platform jitter std per axis sigma (rad)")
+    vibration_bandwidth_Hz = SIValue(
+        "vibration", "bandwidth_Hz", "Flat jitter PSD bandwidth B (Hz)"
+    )
 
     @property
     def psd_file(self) -> Path | None:
@@ -196,12 +207,12 @@ class Scenario:
         """(s_x, s_y, b_x, b_y) of the initial offset (rad): per-axis std and bias."""
         p = self.values["pointing"]
         if "initial_error_std_mrad" in p:
-            sx = sy = float(p["initial_error_std_mrad"]) * 1e-3
+            sx = sy = to_si("initial_error_std_mrad", p["initial_error_std_mrad"])
         else:
-            sx = float(p["initial_error_std_x_mrad"]) * 1e-3
-            sy = float(p["initial_error_std_y_mrad"]) * 1e-3
-        bx = float(p.get("bias_x_mrad", 0.0)) * 1e-3
-        by = float(p.get("bias_y_mrad", 0.0)) * 1e-3
+            sx = to_si("initial_error_std_x_mrad", p["initial_error_std_x_mrad"])
+            sy = to_si("initial_error_std_y_mrad", p["initial_error_std_y_mrad"])
+        bx = to_si("bias_x_mrad", p.get("bias_x_mrad", 0.0))
+        by = to_si("bias_y_mrad", p.get("bias_y_mrad", 0.0))
         return sx, sy, bx, by
 
     @property
@@ -219,25 +230,13 @@ class Scenario:
         return bool(self.values["pointing"].get("redraw_each_field", True))
 
     # -- scan
-    @property
-    def divergence(self) -> float:
-        return float(self.values["scan"]["divergence_urad"]) * 1e-6
+    divergence = SIValue("scan", "divergence_urad", "Beam divergence omega (rad)")
+    pitch = SIValue("scan", "spiral_pitch_urad", "Spiral pitch d (rad)")
 
-    @property
-    def pitch(self) -> float:
-        return float(self.values["scan"]["spiral_pitch_urad"]) * 1e-6
+    coverage = SIValue("scan", "coverage_factor", "Coverage factor tau (-)")
+    fou = SIValue("scan", "fou_mrad", "Field of uncertainty U (rad)")
 
-    @property
-    def coverage(self) -> float:
-        return float(self.values["scan"]["coverage_factor"])
-
-    @property
-    def fou(self) -> float:
-        return float(self.values["scan"]["fou_mrad"]) * 1e-3
-
-    @property
-    def speed(self) -> float:
-        return float(self.values["scan"]["speed_urad_per_s"]) * 1e-6
+    speed = SIValue("scan", "speed_urad_per_s", "Scan speed v (rad/s)")
 
     @property
     def fixed_transmit_power_W(self) -> float | None:
@@ -245,13 +244,8 @@ class Scenario:
         return None if p is None else float(p)
 
     # -- reset and run
-    @property
-    def reset_energy_J(self) -> float:
-        return float(self.values["reset"]["energy_J"])
-
-    @property
-    def reset_duration_s(self) -> float:
-        return float(self.values["reset"].get("duration_s", 0.0))
+    reset_energy_J = SIValue("reset", "energy_J", "Reset energy E_a (J)")
+    reset_duration_s = SIValue("reset", "duration_s", "Reset duration t_a (s)", default=0.0)
 
     @property
     def trials(self) -> int:

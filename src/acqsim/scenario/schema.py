@@ -21,12 +21,16 @@ from typing import Any
 from acqsim.errors import one_line
 
 __all__ = [
+    "DECIBEL",
     "SCHEMA",
+    "UNIT_FACTORS",
     "Key",
     "ScenarioError",
     "apply_overrides",
     "parse_override",
+    "to_si",
     "toml_value_error",
+    "unit_of",
     "validate",
 ]
 
@@ -190,6 +194,75 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "seed": _k("int", "random seed", _int_nonneg, required=False),
     },
 }
+
+
+# ----------------------------------------------------------------- units ---
+
+#: The SI factor of each unit suffix a key's name may end with (``distance_km``:
+#: ``km``): the SI value is ``float(value) * factor``. A key without one of these
+#: suffixes is dimensionless (taken as it is); ``dB`` is converted to a linear
+#: ratio, ``10 ** (value / 10)``, by :func:`to_si`.
+UNIT_FACTORS: dict[str, float] = {
+    "km": 1e3,
+    "cm": 1e-2,
+    "mrad": 1e-3,
+    "urad": 1e-6,
+    "urad_per_s": 1e-6,
+    "nA": 1e-9,
+    "A_per_W": 1.0,
+    "mW": 1e-3,
+    "W": 1.0,
+    "J": 1.0,
+    "ms": 1e-3,
+    "s": 1.0,
+    "kHz": 1e3,
+    "Hz": 1.0,
+}
+
+#: The suffix of a key given in decibels (converted to a linear ratio).
+DECIBEL = "dB"
+
+
+def unit_of(key: str) -> str:
+    """The unit suffix of a scenario key, ``""`` for a dimensionless one.
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`SCHEMA` (``speed_urad_per_s``, ``snr_threshold_dB``).
+
+    Returns
+    -------
+    str
+        The longest suffix of :data:`UNIT_FACTORS` (or ``dB``) the name ends
+        with after an underscore (``urad_per_s``, ``dB``), or ``""``.
+    """
+    units = sorted([*UNIT_FACTORS, DECIBEL], key=len, reverse=True)
+    return next((u for u in units if key.endswith("_" + u)), "")
+
+
+def to_si(key: str, value: Any) -> float:
+    """The value of scenario key ``key`` in SI units, by the key's unit suffix.
+
+    Parameters
+    ----------
+    key : str
+        The key's name, which carries its unit (:func:`unit_of`).
+    value : Any
+        Its value in that unit (a number).
+
+    Returns
+    -------
+    float
+        ``float(value) * factor`` (:data:`UNIT_FACTORS`), ``10 ** (value / 10)``
+        for decibels, ``float(value)`` for a dimensionless key.
+    """
+    unit = unit_of(key)
+    if unit == DECIBEL:
+        return float(10.0 ** (float(value) / 10.0))
+    if unit == "":
+        return float(value)
+    return float(value) * UNIT_FACTORS[unit]
 
 
 def _suggest(name: Any, options: list[str]) -> str:
