@@ -325,3 +325,31 @@ def test_overlap_beyond_half_costs_power_without_gain(mode: str) -> None:
     assert pred["transmit_power_W"] == pytest.approx(
         b.transmit_power(over.divergence, over.vibration_std, d, 0.8), rel=1e-15
     )
+
+
+def test_prediction_is_frozen_and_reads_as_its_dict() -> None:
+    """``predict`` gives a frozen dataclass; ``to_dict()`` and indexing give the nested dicts."""
+    scen = load_scenario(MEDIUM)
+    pred = theory.predict(scen)
+    d = pred.to_dict()
+    assert list(d)[:10] == [
+        "transmit_power_W",
+        "P_U",
+        "P_SNR",
+        "P_R",
+        "P_S",
+        "scan_stare",
+        "dual_scan",
+        "optimum",
+        "epsilon",
+        "field_duration_s",
+    ]
+    assert d["scan_stare"] == {
+        "energy_J": pred.scan_stare.energy_J,
+        "time_s": pred.scan_stare.time_s,
+    }
+    assert list(d["dual_scan"]) == ["energy_J", "time_s", "P_S"]
+    assert pred["scan_stare"]["energy_J"] == pred.scan_stare.energy_J
+    assert pred["optimum"] == theory.optimum(scen)
+    with pytest.raises(AttributeError):
+        pred.P_U = 0.0  # type: ignore[misc]

@@ -19,7 +19,7 @@ to several hundred.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -29,7 +29,10 @@ from acqsim.physics.pointing import FouMoments, fou_moments
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
 
 __all__ = [
+    "DualPrediction",
     "ModelPoint",
+    "Prediction",
+    "StarePrediction",
     "coverage_at_power",
     "dual_energy",
     "dual_energy_general",
@@ -492,7 +495,68 @@ def optimum(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
-def predict(scenario: Scenario) -> dict[str, Any]:
+@dataclass(frozen=True)
+class StarePrediction:
+    """Scan-stare multi-field energy E_M (eq. 19, J) and time T_M (s)."""
+
+    energy_J: float
+    time_s: float
+
+
+@dataclass(frozen=True)
+class DualPrediction:
+    """Dual-scan multi-field energy E~_M (eq. 34, J), time T~_M (s) and P~_S (-)."""
+
+    energy_J: float
+    time_s: float
+    P_S: float
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What :func:`predict` returns: the closed forms of a scenario, SI units.
+
+    Attributes
+    ----------
+    transmit_power_W : float
+        P_t (eq. 7, or the scenario's fixed power), W.
+    P_U, P_SNR, P_R, P_S : float
+        Eqs. (9), (11), P_V P_SNR and (12), -.
+    scan_stare : StarePrediction
+        E_M (eq. 19) and T_M.
+    dual_scan : DualPrediction
+        E~_M (eq. 34), T~_M and P~_S.
+    optimum : dict
+        The paper's analytic optimum (:func:`optimum`), SI keys.
+    epsilon : float
+        v T_stat / (tau d), -.
+    field_duration_s : float
+        The paper's duration of one field, pi U^2 / (v d) (s): the area of the
+        FOU over the area scanned per second, an approximation of the spiral's
+        arc length over v.
+    """
+
+    transmit_power_W: float
+    P_U: float
+    P_SNR: float
+    P_R: float
+    P_S: float
+    scan_stare: StarePrediction
+    dual_scan: DualPrediction
+    optimum: dict[str, Any]
+    epsilon: float
+    field_duration_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The prediction as nested dicts, in the order ``acqsim predict --json`` prints."""
+        return asdict(self)
+
+    def __getitem__(self, key: str) -> Any:
+        """``prediction["scan_stare"]["energy_J"]``: the entry ``key`` of :meth:`to_dict`."""
+        return self.to_dict()[key]
+
+
+def predict(scenario: Scenario) -> Prediction:
     """Predictions for a scenario, SI units (``acqsim predict --json`` shows them).
 
     Parameters
@@ -502,28 +566,25 @@ def predict(scenario: Scenario) -> dict[str, Any]:
 
     Returns
     -------
-    dict
+    Prediction
         Transmit power (eq. 7), P_U (eq. 9), P_SNR (eq. 11), P_R, P_S (eq. 12),
         scan-stare and dual-scan energy and time (eqs. 19, 34), the analytic
-        :func:`optimum`, epsilon and the duration of one field.
+        :func:`optimum`, epsilon and the duration of one field; ``to_dict()``
+        (or indexing, ``predict(sc)["P_U"]``) gives the same as nested dicts.
     """
     pt = model_point(scenario)
-    return {
-        "transmit_power_W": pt.transmit_power_W,
-        "P_U": pt.p_u,
-        "P_SNR": pt.p_snr,
-        "P_R": pt.p_r,
-        "P_S": pt.p_s,
-        "scan_stare": {"energy_J": pt.stare_energy_J, "time_s": pt.stare_time_s},
-        "dual_scan": {
-            "energy_J": pt.dual_energy_J,
-            "time_s": pt.dual_time_s,
-            "P_S": pt.dual_p_s,
-        },
-        "optimum": optimum(scenario),
-        "epsilon": scenario.epsilon,
-        "field_duration_s": math.pi * scenario.fou**2 / (scenario.speed * scenario.pitch),
-    }
+    return Prediction(
+        transmit_power_W=pt.transmit_power_W,
+        P_U=pt.p_u,
+        P_SNR=pt.p_snr,
+        P_R=pt.p_r,
+        P_S=pt.p_s,
+        scan_stare=StarePrediction(energy_J=pt.stare_energy_J, time_s=pt.stare_time_s),
+        dual_scan=DualPrediction(energy_J=pt.dual_energy_J, time_s=pt.dual_time_s, P_S=pt.dual_p_s),
+        optimum=optimum(scenario),
+        epsilon=scenario.epsilon,
+        field_duration_s=math.pi * scenario.fou**2 / (scenario.speed * scenario.pitch),
+    )
 
 
 def mode_energy(scenario: Scenario, mode: str, pitch: float, coverage: float, fou: float) -> float:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 from acqsim.cli import optimize_sim
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
@@ -30,7 +30,10 @@ def register(sub: Any) -> None:
     p.set_defaults(handler=cmd_optimize)
 
 
-def _closed_form(fn: Callable[[Scenario], dict[str, Any]], scenario: Scenario) -> dict[str, Any]:
+T = TypeVar("T")
+
+
+def _closed_form(fn: Callable[[Scenario], T], scenario: Scenario) -> T:
     """Evaluate the closed form; arithmetic overflow is a property of the input."""
     try:
         return fn(scenario)
@@ -63,7 +66,7 @@ def in_units(obj: Any) -> Any:
 def cmd_predict(args: argparse.Namespace) -> int:
     """``acqsim predict``: eqs. (7)-(47) for the scenario, as a table or JSON."""
     scenario = scenario_of(args)
-    out = in_units(_closed_form(predict, scenario))
+    out = in_units(_closed_form(predict, scenario).to_dict())
     print_warnings(scenario_warnings(scenario, None))
     if args.json:
         print(dump_json(out))
