@@ -82,14 +82,36 @@ def fields_pmf(k: ArrayLike, point: ModelPoint, mode: str) -> NDArray[np.float64
     return out
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunAnalysis:
-    """Simulation against theory for one run (SI units)."""
+    """Simulation against theory for one run (SI units).
+
+    Attributes
+    ----------
+    path : Path
+        The run directory.
+    mode : str
+        ``scan-stare`` or ``dual-scan``.
+    scenario_name : str
+        The mission's name.
+    trials : pandas.DataFrame
+        One row a trial: ``energy_J``, ``time_s``, ``fields``, ``resets``, ``winner``, ...
+    summary : dict
+        What ``acqsim analyze --json`` prints (without ``path`` and ``skipped``):
+        the run's bookkeeping, then one entry a quantity (:func:`analyze_log`).
+    point, point_sim : ModelPoint
+        The closed form at the logged transmit power, and with the simulated
+        P_SNR (None when no field inside U passed the SNR test).
+    skipped : list of (Path, str)
+        Shards left out, with the reason.
+    scenario : Scenario
+        The mission re-read from the run's metadata.
+    """
 
     path: Path
     mode: str
     scenario_name: str
-    trials: pd.DataFrame  # one row a trial: energy_J, time_s, fields, resets, winner, ...
+    trials: pd.DataFrame
     summary: dict[str, Any]
     point: ModelPoint
     point_sim: ModelPoint | None
@@ -97,6 +119,7 @@ class RunAnalysis:
     scenario: Scenario
 
     def to_dict(self) -> dict[str, Any]:
+        """The summary with the run's path and skipped shards (``acqsim analyze --json``)."""
         out = dict(self.summary)
         out["path"] = str(self.path)
         out["skipped"] = [{"file": str(p), "reason": r} for p, r in self.skipped]
@@ -107,38 +130,71 @@ def _fov(log: RunLog) -> float:
     return float(log.parameters.get("fou_rad", log.scenario.fou))
 
 
-def analyze_log(log: RunLog) -> RunAnalysis:
-    """Compare the trials of ``log`` with the closed forms re-derived from its metadata."""
-    ev = log.events
-    tr = trial_table(ev)
-    mode = log.mode
-    stare = mode == "scan-stare"
-    scen = log.scenario
+def _energy_of(p: ModelPoint | None, stare: bool) -> float:
+    """E_M (scan-stare) or E~_M (dual-scan) of ``p`` (J); NaN without a point."""
+    if p is None:
+        return math.nan
+    return p.stare_energy_J if stare else p.dual_energy_J
+
+
+def _time_of(p: ModelPoint | None, stare: bool) -> float:
+    """T_M (scan-stare) or T~_M (dual-scan) of ``p`` (s); NaN without a point."""
+    if p is None:
+        return math.nan
+    return p.stare_time_s if stare else p.dual_time_s
+
+
+def _logged_point(log: RunLog) -> ModelPoint:
+    """The closed form at the run's logged transmit power (eq. 7 when none is logged)."""
     p_t = float(log.parameters.get("transmit_power_W", math.nan))
-    pt = model_point(scen) if not math.isfinite(p_t) else model_point(scen, transmit_power=p_t)
+    scen = log.scenario
+    return model_point(scen) if not math.isfinite(p_t) else model_point(scen, transmit_power=p_t)
+
+
+def _p_snr_summary(log: RunLog, pt: ModelPoint) -> dict[str, Any]:
+    """P_SNR simulated: ``field_end`` rows with rho <= U whose SNR test passed (Wilson)."""
+    ev = log.events
     ends = ev[(ev["event"] == "field_end") & (ev["rho_rad"] <= _fov(log))]
     n_fov = len(ends)
     k_ok = int(ends["snr_ok"].fillna(False).astype(bool).sum())
-    p_sim = k_ok / n_fov if n_fov else math.nan
     p_lo, p_hi = wilson_interval(k_ok, n_fov)
-    pt_sim = None
-    if math.isfinite(p_sim) and p_sim > 0:
-        pt_sim = model_point(scen, p_snr_value=min(p_sim, 1.0), transmit_power=pt.transmit_power_W)
+    return {
+        "simulated": k_ok / n_fov if n_fov else math.nan,
+        "ci95": [p_lo, p_hi],
+        "interval": "Wilson score",
+        "fields_in_fou": n_fov,
+        "fields_snr_ok": k_ok,
+        "predicted": pt.p_snr,
+    }
 
-    def energy_of(p: ModelPoint | None) -> float:
-        if p is None:
-            return math.nan
-        return p.stare_energy_J if stare else p.dual_energy_J
 
-    def time_of(p: ModelPoint | None) -> float:
-        if p is None:
-            return math.nan
-        return p.stare_time_s if stare else p.dual_time_s
+def _simulated_p_snr_point(log: RunLog, pt: ModelPoint, p_sim: float) -> ModelPoint | None:
+    """The closed form with P_SNR replaced by the simulated one (None if it is 0 or NaN)."""
+    if not (math.isfinite(p_sim) and p_sim > 0):
+        return None
+    return model_point(
+        log.scenario, p_snr_value=min(p_sim, 1.0), transmit_power=pt.transmit_power_W
+    )
 
-    energies = tr["energy_J"].to_numpy(dtype=float)
-    e_mean, e_sem, e_lo, e_hi = mean_interval(energies)
-    t_mean, t_sem, t_lo, t_hi = mean_interval(tr["time_s"].to_numpy(dtype=float))
-    e_pred, t_pred = energy_of(pt), time_of(pt)
+
+def _mean_summary(
+    values: NDArray[np.float64], predicted: float, predicted_sim: float, interval: str | None
+) -> dict[str, Any]:
+    """Mean, standard error and 95 % interval of a per-trial quantity against its closed form."""
+    mean, sem, lo, hi = mean_interval(values)
+    out: dict[str, Any] = {"mean": mean, "sem": sem, "ci95": [lo, hi]}
+    if interval is not None:
+        out["interval"] = interval
+    out["predicted"] = predicted
+    out["rel_error"] = (mean - predicted) / predicted if predicted else math.nan
+    out["predicted_with_simulated_P_SNR"] = predicted_sim
+    return out
+
+
+def _ks_summary(
+    energies: NDArray[np.float64], pt: ModelPoint, pt_sim: ModelPoint | None, mode: str
+) -> dict[str, Any]:
+    """Kolmogorov-Smirnov of the trial energies against eq. 17 / 29, plain and at simulated P_SNR."""
     ks = ks_p = ks_sim = ks_sim_p = math.nan
     if len(energies):
         res = stats.kstest(energies, lambda x: energy_cdf(x, pt, mode))
@@ -147,10 +203,21 @@ def analyze_log(log: RunLog) -> RunAnalysis:
             p2 = pt_sim
             res = stats.kstest(energies, lambda x: energy_cdf(x, p2, mode))
             ks_sim, ks_sim_p = float(res.statistic), float(res.pvalue)
-    acquired = tr["winner"] > 0
-    summary: dict[str, Any] = {
+    return {
+        "statistic": ks,
+        "pvalue": ks_p,
+        "statistic_simulated_P_SNR": ks_sim,
+        "pvalue_simulated_P_SNR": ks_sim_p,
+        "cdf": "eq. 17 (scan-stare) / eq. 29 (dual-scan)",
+    }
+
+
+def _run_fields(log: RunLog, tr: pd.DataFrame, pt: ModelPoint) -> dict[str, Any]:
+    """The run's bookkeeping: scenario, mode, seed, trials and shards, power, epsilon."""
+    scen = log.scenario
+    return {
         "scenario": scen.name,
-        "mode": mode,
+        "mode": log.mode,
         "averaging": log.parameters.get("averaging", scen.snr_averaging),
         "seed": log.seed,
         "trials": len(tr),
@@ -160,44 +227,63 @@ def analyze_log(log: RunLog) -> RunAnalysis:
         "shards_skipped": len(log.skipped),
         "transmit_power_W": pt.transmit_power_W,
         "epsilon": scen.epsilon,
-        "energy_J": {
-            "mean": e_mean,
-            "sem": e_sem,
-            "ci95": [e_lo, e_hi],
-            "interval": "CLT normal approximation, mean +- 1.96 s/sqrt(n)",
-            "predicted": e_pred,
-            "rel_error": (e_mean - e_pred) / e_pred if e_pred else math.nan,
-            "predicted_with_simulated_P_SNR": energy_of(pt_sim),
-        },
-        "time_s": {
-            "mean": t_mean,
-            "sem": t_sem,
-            "ci95": [t_lo, t_hi],
-            "predicted": t_pred,
-            "rel_error": (t_mean - t_pred) / t_pred if t_pred else math.nan,
-            "predicted_with_simulated_P_SNR": time_of(pt_sim),
-        },
-        "fields_mean": float(tr["fields"].mean()) if len(tr) else math.nan,
+    }
+
+
+def _count_fields(tr: pd.DataFrame, pt: ModelPoint, stare: bool) -> dict[str, Any]:
+    """Fields and resets per trial (against 1 / P_S or 1 / P~_S), acquired share."""
+    n = len(tr)
+    return {
+        "fields_mean": float(tr["fields"].mean()) if n else math.nan,
         "fields_predicted": 1.0 / (pt.p_s if stare else pt.dual_p_s),
-        "resets_mean": float(tr["resets"].mean()) if len(tr) else math.nan,
-        "acquired_fraction": float(acquired.mean()) if len(tr) else math.nan,
-        "P_SNR": {
-            "simulated": p_sim,
-            "ci95": [p_lo, p_hi],
-            "interval": "Wilson score",
-            "fields_in_fou": n_fov,
-            "fields_snr_ok": k_ok,
-            "predicted": pt.p_snr,
-        },
-        "KS": {
-            "statistic": ks,
-            "pvalue": ks_p,
-            "statistic_simulated_P_SNR": ks_sim,
-            "pvalue_simulated_P_SNR": ks_sim_p,
-            "cdf": "eq. 17 (scan-stare) / eq. 29 (dual-scan)",
-        },
+        "resets_mean": float(tr["resets"].mean()) if n else math.nan,
+        "acquired_fraction": float((tr["winner"] > 0).mean()) if n else math.nan,
+    }
+
+
+def analyze_log(log: RunLog) -> RunAnalysis:
+    """Compare the trials of ``log`` with the closed forms re-derived from its metadata.
+
+    Parameters
+    ----------
+    log : RunLog
+        A run read by :func:`acqsim.analysis.reading.load_run`.
+
+    Returns
+    -------
+    RunAnalysis
+        Its ``summary`` holds, in this order: the run's bookkeeping; the energy
+        (J) and time (s) with their CLT intervals against E_M / E~_M (eqs. 19,
+        34); fields and resets per trial; P_SNR with its Wilson interval
+        against eq. (11); the KS statistic against eq. 17 / 29; the paper's
+        consistency; then the control-variate fields (:mod:`acqsim.analysis.cv`).
+    """
+    tr = trial_table(log.events)
+    mode = log.mode
+    stare = mode == "scan-stare"
+    pt = _logged_point(log)
+    p_snr = _p_snr_summary(log, pt)
+    pt_sim = _simulated_p_snr_point(log, pt, p_snr["simulated"])
+    energies = tr["energy_J"].to_numpy(dtype=float)
+    energy = _mean_summary(
+        energies,
+        _energy_of(pt, stare),
+        _energy_of(pt_sim, stare),
+        "CLT normal approximation, mean +- 1.96 s/sqrt(n)",
+    )
+    time = _mean_summary(
+        tr["time_s"].to_numpy(dtype=float), _time_of(pt, stare), _time_of(pt_sim, stare), None
+    )
+    e_mean, e_pred = energy["mean"], energy["predicted"]
+    summary: dict[str, Any] = {
+        **_run_fields(log, tr, pt),
+        "energy_J": energy,
+        "time_s": time,
+        **_count_fields(tr, pt, stare),
+        "P_SNR": p_snr,
+        "KS": _ks_summary(energies, pt, pt_sim, mode),
         "consistency": {
-            "P_SNR": p_sim / pt.p_snr if pt.p_snr else math.nan,
+            "P_SNR": p_snr["simulated"] / pt.p_snr if pt.p_snr else math.nan,
             "energy": 1.0 - abs(e_mean - e_pred) / e_pred if e_pred else math.nan,
         },
     }
@@ -205,13 +291,13 @@ def analyze_log(log: RunLog) -> RunAnalysis:
     return RunAnalysis(
         path=log.path,
         mode=mode,
-        scenario_name=scen.name,
+        scenario_name=log.scenario.name,
         trials=tr,
         summary=summary,
         point=pt,
         point_sim=pt_sim,
         skipped=list(log.skipped),
-        scenario=scen,
+        scenario=log.scenario,
     )
 
 
@@ -235,33 +321,38 @@ def _add_control_variates(
         summary["companion"] = cv["companion"]
 
 
+def _quantity_columns(name: str, unit: str, q: dict[str, Any], energy: bool) -> dict[str, Any]:
+    """The sweep-table columns of one quantity's summary (``energy``: with the relative
+    error and the variance reduction, which the table gives for the energy only)."""
+    nan2 = [math.nan, math.nan]
+    cols: dict[str, Any] = {
+        f"{name}_mean{unit}": q["mean"],
+        f"{name}_ci_low{unit}": q["ci95"][0],
+        f"{name}_ci_high{unit}": q["ci95"][1],
+        f"{name}_pred{unit}": q["predicted"],
+    }
+    if energy:
+        cols[f"{name}_rel_error"] = q["rel_error"]
+    cols[f"{name}_pred_sim_psnr{unit}"] = q["predicted_with_simulated_P_SNR"]
+    cols[f"{name}_cv_mean{unit}"] = q.get("cv_mean", math.nan)
+    cols[f"{name}_cv_ci_low{unit}"] = q.get("cv_ci95", nan2)[0]
+    cols[f"{name}_cv_ci_high{unit}"] = q.get("cv_ci95", nan2)[1]
+    if energy:
+        cols[f"{name}_variance_reduction"] = q.get("variance_reduction", math.nan)
+    return cols
+
+
 def summary_row(a: RunAnalysis) -> dict[str, Any]:
     """The flat row of a run's analysis in a sweep table (SI units in the column names)."""
     s = a.summary
-    e, t, p = s["energy_J"], s["time_s"], s["P_SNR"]
+    p = s["P_SNR"]
     return {
         "mode": s["mode"],
         "trials": s["trials"],
         "trials_expected": s["trials_expected"],
         "complete": s["complete"],
-        "energy_mean_J": e["mean"],
-        "energy_ci_low_J": e["ci95"][0],
-        "energy_ci_high_J": e["ci95"][1],
-        "energy_pred_J": e["predicted"],
-        "energy_rel_error": e["rel_error"],
-        "energy_pred_sim_psnr_J": e["predicted_with_simulated_P_SNR"],
-        "energy_cv_mean_J": e.get("cv_mean", math.nan),
-        "energy_cv_ci_low_J": e.get("cv_ci95", [math.nan, math.nan])[0],
-        "energy_cv_ci_high_J": e.get("cv_ci95", [math.nan, math.nan])[1],
-        "energy_variance_reduction": e.get("variance_reduction", math.nan),
-        "time_mean_s": t["mean"],
-        "time_ci_low_s": t["ci95"][0],
-        "time_ci_high_s": t["ci95"][1],
-        "time_pred_s": t["predicted"],
-        "time_pred_sim_psnr_s": t["predicted_with_simulated_P_SNR"],
-        "time_cv_mean_s": t.get("cv_mean", math.nan),
-        "time_cv_ci_low_s": t.get("cv_ci95", [math.nan, math.nan])[0],
-        "time_cv_ci_high_s": t.get("cv_ci95", [math.nan, math.nan])[1],
+        **_quantity_columns("energy", "_J", s["energy_J"], energy=True),
+        **_quantity_columns("time", "_s", s["time_s"], energy=False),
         "fields_mean": s["fields_mean"],
         "resets_mean": s["resets_mean"],
         "p_snr_sim": p["simulated"],
@@ -277,7 +368,7 @@ def summary_row(a: RunAnalysis) -> dict[str, Any]:
     }
 
 
-@dataclass
+@dataclass(frozen=True)
 class SweepAnalysis:
     """One row a sweep point (tidy), and what the sweep description says."""
 
