@@ -28,6 +28,7 @@ from acqsim.scenario.schema import ScenarioError
 from acqsim.theory import model_point
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 __all__ = ["png_data", "report_figure", "save_figure", "sweep_figure"]
@@ -35,13 +36,35 @@ __all__ = ["png_data", "report_figure", "save_figure", "sweep_figure"]
 
 def report_figure(a: RunAnalysis) -> Figure:
     """Three panels: energy ECDF against the closed-form CDF, fields per trial
-    against the geometric law, and mean energy / time with 95 % intervals."""
+    against the geometric law, and mean energy / time with 95 % intervals.
+
+    Parameters
+    ----------
+    a : RunAnalysis
+        The run's analysis (:func:`acqsim.analysis.compare.analyze_log`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, titled by the mission, mode and trial count.
+    """
     s = a.summary
     from matplotlib.figure import Figure  # imported on first use: ~0.7 s
 
     fig = Figure(figsize=(15, 4.6), layout="constrained")
     axes = fig.subplots(1, 3)
-    ax = axes[0]
+    _energy_panel(axes[0], a)
+    _fields_panel(axes[1], a)
+    _means_panel(axes[2], a)
+    fig.suptitle(
+        f"{a.scenario_name} — {a.mode}, {s['trials']} trials"
+        + ("" if s["complete"] else f" (INCOMPLETE: {s['trials_expected']} expected)")
+    )
+    return fig
+
+
+def _energy_panel(ax: Axes, a: RunAnalysis) -> None:
+    """The trial energies' ECDF against eq. 17 / 29, and at the simulated P_SNR (J)."""
     e = np.sort(a.trials["energy_J"].to_numpy(dtype=float))
     n = e.size
     if n:
@@ -60,7 +83,7 @@ def report_figure(a: RunAnalysis) -> Figure:
             color="C0",
             lw=1.6,
             label=f"closed form (eq. {'17' if a.mode == 'scan-stare' else '29'}), "
-            f"KS D={s['KS']['statistic']:.3f}",
+            f"KS D={a.summary['KS']['statistic']:.3f}",
         )
         if a.point_sim is not None and a.point_sim.p_snr != a.point.p_snr:
             ax.plot(
@@ -77,7 +100,10 @@ def report_figure(a: RunAnalysis) -> Figure:
     ax.set_ylim(0, 1.02)
     ax.legend(loc="lower right", fontsize=8)
 
-    ax = axes[1]
+
+def _fields_panel(ax: Axes, a: RunAnalysis) -> None:
+    """Fields per trial: the simulated shares against the geometric law with P_S (or P~_S)."""
+    s = a.summary
     f = a.trials["fields"].to_numpy(dtype=int)
     if f.size:
         kmax = int(f.max())
@@ -96,7 +122,11 @@ def report_figure(a: RunAnalysis) -> Figure:
     ax.set_title(f"fields: mean {s['fields_mean']:.3g}, predicted {s['fields_predicted']:.3g}")
     ax.legend(fontsize=8)
 
-    ax = axes[2]
+
+def _means_panel(ax: Axes, a: RunAnalysis) -> None:
+    """Mean energy and time (95 % CLT intervals) relative to the closed form, and the
+    closed form at the simulated P_SNR."""
+    s = a.summary
     labels = ["energy (J)", "time (h)"]
     sims = [s["energy_J"], s["time_s"]]
     scale = [1.0, 3600.0]
@@ -133,11 +163,6 @@ def report_figure(a: RunAnalysis) -> Figure:
         f"consistency {s['consistency']['energy']:.1%}"
     )
     ax.legend(fontsize=8)
-    fig.suptitle(
-        f"{a.scenario_name} — {a.mode}, {s['trials']} trials"
-        + ("" if s["complete"] else f" (INCOMPLETE: {s['trials_expected']} expected)")
-    )
-    return fig
 
 
 def _numeric(values: Sequence[Any]) -> bool:
