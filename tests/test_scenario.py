@@ -17,8 +17,9 @@ from typing import Any
 import pytest
 
 from acqsim.cli import main
+from acqsim.physics.channel import LinkBudget
 from acqsim.physics.turbulence import gamma_gamma_from_rytov
-from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
+from acqsim.scenario import Scenario, link_budget, load_scenario, scenario_from_dict
 from acqsim.scenario.schema import (
     SCHEMA,
     UNIT_FACTORS,
@@ -820,3 +821,19 @@ def test_optional_si_key_falls_back_to_its_default() -> None:
     values = {sec: dict(body) for sec, body in s.values.items()}
     values["reset"].pop("duration_s", None)
     assert Scenario(values, s.source).reset_duration_s == 0.0
+
+
+def test_link_budget_reads_the_accessors_of_its_field_names() -> None:
+    s = load_scenario(WEAK)
+    assert link_budget(s) == LinkBudget(
+        distance_m=s.distance_m,
+        transmitter_loss=s.transmitter_loss,
+        receiver_loss=s.receiver_loss,
+        split_ratio=s.split_ratio,
+        aperture_m=s.aperture_m,
+        responsivity=s.responsivity,
+        noise_psd=s.noise_psd,
+        local_oscillator_W=s.local_oscillator_W,
+        snr_threshold=s.snr_threshold,
+        turbulence_scale=s.turbulence_scale,
+    )

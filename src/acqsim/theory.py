@@ -308,42 +308,41 @@ class ModelPoint:
     def _k(self, scale: float) -> float:
         return scale / (2.0 * self.kappa**2)
 
-    @property
-    def stare_energy_J(self) -> float:
+    def _stare(self, scale: float, reset: float) -> float:
+        """Scan-stare E_M (eq. 19, or the general law) with C = ``scale``, E_a = ``reset``."""
         if self.p_s == 0.0:
             return math.inf  # no field can acquire
         if self.moments is not None:
-            k = self._k(self.energy_scale_J)
-            return stare_energy_general(self.moments, self.p_r, k, self.reset_energy_J)
-        return stare_energy(self.eta, self.p_r, self.energy_scale_J, self.reset_energy_J)
+            return stare_energy_general(self.moments, self.p_r, self._k(scale), reset)
+        return stare_energy(self.eta, self.p_r, scale, reset)
+
+    def _dual(self, scale: float, reset: float) -> float:
+        """Dual-scan E~_M (eq. 34, or the general law) with C = ``scale``, E_a = ``reset``."""
+        if self.p_s == 0.0:
+            return math.inf  # no field can acquire
+        if self.moments is not None:
+            return dual_energy_general(self.moments, self.p_r, self._k(scale), reset)
+        return dual_energy(self.eta, self.p_r, scale, reset)
+
+    @property
+    def stare_energy_J(self) -> float:
+        """Scan-stare multi-field energy E_M (J)."""
+        return self._stare(self.energy_scale_J, self.reset_energy_J)
 
     @property
     def stare_time_s(self) -> float:
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        if self.moments is not None:
-            k = self._k(self.time_scale_s)
-            return stare_energy_general(self.moments, self.p_r, k, self.reset_time_s)
-        return stare_energy(self.eta, self.p_r, self.time_scale_s, self.reset_time_s)
+        """Scan-stare time T_M: E_M with P_t -> 1 W, E_a -> t_a (s)."""
+        return self._stare(self.time_scale_s, self.reset_time_s)
 
     @property
     def dual_energy_J(self) -> float:
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        if self.moments is not None:
-            k = self._k(self.energy_scale_J)
-            return dual_energy_general(self.moments, self.p_r, k, self.reset_energy_J)
-        return dual_energy(self.eta, self.p_r, self.energy_scale_J, self.reset_energy_J)
+        """Dual-scan multi-field energy E~_M, both terminals (J)."""
+        return self._dual(self.energy_scale_J, self.reset_energy_J)
 
     @property
     def dual_time_s(self) -> float:
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        """Dual-scan time: E~_M with P_t -> 1 W, E_a -> t_a, halved (two terminals)."""
-        if self.moments is not None:
-            k = self._k(self.time_scale_s)
-            return 0.5 * dual_energy_general(self.moments, self.p_r, k, self.reset_time_s)
-        return 0.5 * dual_energy(self.eta, self.p_r, self.time_scale_s, self.reset_time_s)
+        """Dual-scan time: E~_M with P_t -> 1 W, E_a -> t_a, halved (two terminals) (s)."""
+        return 0.5 * self._dual(self.time_scale_s, self.reset_time_s)
 
     @property
     def dual_p_s(self) -> float:

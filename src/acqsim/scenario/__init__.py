@@ -14,7 +14,7 @@ import hashlib
 import json
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, overload
 
@@ -128,20 +128,12 @@ class Scenario:
     # -- link (SI)
     distance_m = SIValue("link", "distance_km", "Link distance R (m)")
     transmitter_loss = SIValue("link", "transmitter_loss", "Transmitter loss factor s_t (-)")
-
     receiver_loss = SIValue("link", "receiver_loss", "Receiver loss factor s_r (-)")
     aperture_m = SIValue("link", "receiver_aperture_cm", "Receiver aperture diameter D_r (m)")
-
     split_ratio = SIValue("link", "split_ratio", "Share of the beam split for acquisition s_s (-)")
 
     # -- detector (SI)
     responsivity = SIValue("detector", "responsivity_A_per_W", "Photoelectric response R_r (A/W)")
-
-    @property
-    def noise_psd(self) -> float:
-        """N0 = sigma_n^2 in A^2 (seed paper, after eq. 1)."""
-        return to_si("noise_current_nA", self.values["detector"]["noise_current_nA"]) ** 2
-
     local_oscillator_W = SIValue(
         "detector", "local_oscillator_mW", "Local oscillator power P_L (W)"
     )
@@ -149,17 +141,20 @@ class Scenario:
         "detector", "snr_threshold_dB", "Average-SNR threshold Q-bar, linear (10 dB -> 10)"
     )
     snr_window_s = SIValue("detector", "snr_window_s", "Averaging time T_stat (s)")
-
     sample_rate_Hz = SIValue("detector", "sample_rate_kHz", "Detector sample rate f_s (Hz)")
+    field_detection_probability = SIValue(
+        "detector", "field_detection_probability", "Detection probability of a field P_V (-)"
+    )
+
+    @property
+    def noise_psd(self) -> float:
+        """N0 = sigma_n^2 in A^2 (seed paper, after eq. 1)."""
+        return to_si("noise_current_nA", self.values["detector"]["noise_current_nA"]) ** 2
 
     @property
     def window_samples(self) -> int:
         """Detector samples per averaging window, round(T_stat * f_s) >= 1."""
         return max(1, round(self.snr_window_s * self.sample_rate_Hz))
-
-    field_detection_probability = SIValue(
-        "detector", "field_detection_probability", "Detection probability of a field P_V (-)"
-    )
 
     @property
     def snr_averaging(self) -> str:
@@ -167,6 +162,7 @@ class Scenario:
 
     # -- turbulence
     turbulence_scale = SIValue("turbulence", "scale", "Gamma-Gamma scale gamma = E[h_c] (-)")
+    coherence_time_s = SIValue("turbulence", "coherence_time_ms", "Turbulence coherence time (s)")
 
     @property
     def turbulence_shape(self) -> tuple[float, float] | None:
@@ -179,8 +175,6 @@ class Scenario:
             return None
         a, b = gamma_gamma_from_rytov(rytov)
         return float(a), float(b)
-
-    coherence_time_s = SIValue("turbulence", "coherence_time_ms", "Turbulence coherence time (s)")
 
     # -- vibration
     vibration_std = SIValue("vibration", "std_urad", "Platform jitter std per axis sigma (rad)")
@@ -232,10 +226,8 @@ class Scenario:
     # -- scan
     divergence = SIValue("scan", "divergence_urad", "Beam divergence omega (rad)")
     pitch = SIValue("scan", "spiral_pitch_urad", "Spiral pitch d (rad)")
-
     coverage = SIValue("scan", "coverage_factor", "Coverage factor tau (-)")
     fou = SIValue("scan", "fou_mrad", "Field of uncertainty U (rad)")
-
     speed = SIValue("scan", "speed_urad_per_s", "Scan speed v (rad/s)")
 
     @property
@@ -380,10 +372,13 @@ def load_scenario(
 def link_budget(scenario: Scenario) -> LinkBudget:
     """The :class:`acqsim.physics.channel.LinkBudget` of a scenario (SI numbers, eqs. 3-7).
 
+    Every field of :class:`~acqsim.physics.channel.LinkBudget` is named as the
+    :class:`Scenario` accessor it is read from (``distance_m``, ``noise_psd``, ...).
+
     Parameters
     ----------
     scenario : Scenario
-        The mission.
+        The mission whose link, detector and turbulence sections are read.
 
     Returns
     -------
@@ -391,18 +386,7 @@ def link_budget(scenario: Scenario) -> LinkBudget:
         Distance, losses, aperture, responsivity, noise, local oscillator,
         threshold and turbulence scale of the scenario.
     """
-    return LinkBudget(
-        distance_m=scenario.distance_m,
-        transmitter_loss=scenario.transmitter_loss,
-        receiver_loss=scenario.receiver_loss,
-        split_ratio=scenario.split_ratio,
-        aperture_m=scenario.aperture_m,
-        responsivity=scenario.responsivity,
-        noise_psd=scenario.noise_psd,
-        local_oscillator_W=scenario.local_oscillator_W,
-        snr_threshold=scenario.snr_threshold,
-        turbulence_scale=scenario.turbulence_scale,
-    )
+    return LinkBudget(**{f.name: getattr(scenario, f.name) for f in fields(LinkBudget)})
 
 
 def design_transmit_power(scenario: Scenario) -> float:
@@ -411,7 +395,7 @@ def design_transmit_power(scenario: Scenario) -> float:
     Parameters
     ----------
     scenario : Scenario
-        The mission.
+        The mission, at its own divergence, jitter, pitch and coverage factor.
 
     Returns
     -------
