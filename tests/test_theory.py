@@ -332,7 +332,7 @@ def test_prediction_is_frozen_and_reads_as_its_dict() -> None:
     scen = load_scenario(MEDIUM)
     pred = theory.predict(scen)
     d = pred.to_dict()
-    assert list(d)[:10] == [
+    assert list(d) == [
         "transmit_power_W",
         "P_U",
         "P_SNR",
@@ -343,6 +343,7 @@ def test_prediction_is_frozen_and_reads_as_its_dict() -> None:
         "optimum",
         "epsilon",
         "field_duration_s",
+        "field_duration_exact_s",
     ]
     assert d["scan_stare"] == {
         "energy_J": pred.scan_stare.energy_J,
@@ -353,3 +354,15 @@ def test_prediction_is_frozen_and_reads_as_its_dict() -> None:
     assert pred["optimum"] == theory.optimum(scen)
     with pytest.raises(AttributeError):
         pred.P_U = 0.0  # type: ignore[misc]
+
+
+def test_field_duration_paper_and_exact() -> None:
+    """``field_duration_s`` is the paper's pi U^2/(v d); ``field_duration_exact_s`` is the
+    arc-length duration the engine runs a field for, a little longer."""
+    from acqsim.engine.config import EngineConfig
+
+    scen = load_scenario(MEDIUM)
+    pred = theory.predict(scen)
+    assert pred.field_duration_s == math.pi * scen.fou**2 / (scen.speed * scen.pitch)
+    assert pred.field_duration_exact_s == EngineConfig.from_scenario(scen).field_duration_s
+    assert 0 < pred.field_duration_exact_s / pred.field_duration_s - 1 < 1e-4

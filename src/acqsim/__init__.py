@@ -28,7 +28,7 @@ __all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", "predict
 _HOME = {
     "run": "acqsim.runner.run",
     "Scenario": "acqsim.scenario",
-    "ScenarioError": "acqsim.scenario",
+    "ScenarioError": "acqsim.scenario.schema",
     "load_scenario": "acqsim.scenario",
     "predict": "acqsim.theory",
 }

@@ -26,6 +26,7 @@ import numpy as np
 from scipy import optimize
 
 from acqsim.physics.pointing import FouMoments, fou_moments
+from acqsim.scan.spiral import field_duration
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
 
 __all__ = [
@@ -532,7 +533,11 @@ class Prediction:
     field_duration_s : float
         The paper's duration of one field, pi U^2 / (v d) (s): the area of the
         FOU over the area scanned per second, an approximation of the spiral's
-        arc length over v.
+        arc length over v (kept as the paper has it).
+    field_duration_exact_s : float
+        The duration of one field the simulation uses (s): the exact arc length
+        of the spiral out to U over v (:func:`acqsim.scan.spiral.field_duration`),
+        a little longer than ``field_duration_s`` (9e-5 relative for Table 1).
     """
 
     transmit_power_W: float
@@ -545,6 +550,7 @@ class Prediction:
     optimum: dict[str, Any]
     epsilon: float
     field_duration_s: float
+    field_duration_exact_s: float
 
     def to_dict(self) -> dict[str, Any]:
         """The prediction as nested dicts, in the order ``acqsim predict --json`` prints."""
@@ -568,7 +574,8 @@ def predict(scenario: Scenario) -> Prediction:
     Prediction
         Transmit power (eq. 7), P_U (eq. 9), P_SNR (eq. 11), P_R, P_S (eq. 12),
         scan-stare and dual-scan energy and time (eqs. 19, 34), the analytic
-        :func:`optimum`, epsilon and the duration of one field; ``to_dict()``
+        :func:`optimum`, epsilon and the duration of one field (the paper's
+        pi U^2/(v d) and the exact arc-length one); ``to_dict()``
         (or indexing, ``predict(sc)["P_U"]``) gives the same as nested dicts.
     """
     pt = model_point(scenario)
@@ -583,6 +590,7 @@ def predict(scenario: Scenario) -> Prediction:
         optimum=optimum(scenario),
         epsilon=scenario.epsilon,
         field_duration_s=math.pi * scenario.fou**2 / (scenario.speed * scenario.pitch),
+        field_duration_exact_s=field_duration(scenario.fou, scenario.pitch, scenario.speed),
     )
 
 

@@ -2,10 +2,12 @@
 
 A scenario is one TOML file describing a mission. Keys carry their unit in the
 name (``divergence_urad``, ``distance_km``); :class:`Scenario` exposes the same
-quantities in SI (rad, m, W, J, s) for the rest of the code. The schema,
-validation and overrides are in :mod:`acqsim.scenario.schema` (re-exported
-here); :func:`link_budget` and :func:`design_transmit_power` turn a scenario
-into the plain numbers of :mod:`acqsim.physics.channel`.
+quantities in SI (rad, m, W, J, s) for the rest of the code, each accessor's
+factor taken from its key's unit suffix (:class:`SIValue`,
+:data:`acqsim.scenario.schema.UNIT_FACTORS`). The schema, validation and
+overrides are in :mod:`acqsim.scenario.schema`; :func:`link_budget` and
+:func:`design_transmit_power` turn a scenario into the plain numbers of
+:mod:`acqsim.physics.channel`.
 """
 
 from __future__ import annotations

@@ -433,8 +433,18 @@ def _cross_checks(c: dict[str, dict[str, Any]], source: str) -> None:
 
 
 def toml_value_error(exc: ValueError) -> str:
-    """The message of a ValueError that :mod:`tomllib` lets through (too many digits)."""
-    """The message for a non-TOMLDecodeError ValueError escaping tomllib."""
+    """The message of a ValueError that :mod:`tomllib` lets through (not a TOMLDecodeError).
+
+    Parameters
+    ----------
+    exc : ValueError
+        The error, e.g. from ``int()`` on an integer of more than 4300 digits.
+
+    Returns
+    -------
+    str
+        ``"an integer has too many digits"`` for that case, else ``str(exc)``.
+    """
     if "integer string conversion" in str(exc):
         return "an integer has too many digits"
     return str(exc)
