@@ -837,3 +837,21 @@ def test_link_budget_reads_the_accessors_of_its_field_names() -> None:
         snr_threshold=s.snr_threshold,
         turbulence_scale=s.turbulence_scale,
     )
+
+
+def test_a_long_unknown_override_key_gives_a_short_message() -> None:
+    with pytest.raises(ScenarioError) as info:
+        parse_override("link." + "k" * 5000 + "=1")
+    text = str(info.value)
+    assert text.startswith("--set: link.kkk") and "unknown key" in text
+    assert len(text) < 300 and len(text.splitlines()) == 1
+    assert info.value.key == "link." + "k" * 5000
+
+
+@pytest.mark.parametrize("key", ["run.trials", "run.seed"])
+def test_an_integer_beyond_1e30_is_rejected(key: str) -> None:
+    """A 5000-digit trial count or seed is an error, not a content hash that cannot print it."""
+    with pytest.raises(ScenarioError, match="at most 1e\\+30 in magnitude") as info:
+        load_scenario(MEDIUM, {key: 10**5000})
+    assert info.value.key == key and len(str(info.value)) < 300
+    assert load_scenario(MEDIUM, {"run.seed": 2**70}).seed == 2**70

@@ -51,7 +51,10 @@ class ScenarioError(ValueError):
         self.source = source
         self.key = key
         self.message = message
-        where = f"{source}: {key}: " if key else f"{source}: "
+        # a key as typed (an override's left-hand side) may be of any length
+        shown = f"{key}"
+        shown = shown if len(shown) <= 100 else shown[:97] + "..."
+        where = f"{source}: {shown}: " if key else f"{source}: "
         super().__init__(one_line(where + message))
 
 
@@ -63,6 +66,7 @@ Check = Callable[[Any], str | None]
 # Floats are kept within these magnitudes (or 0): far beyond any physical value
 # in the keys' units, and narrow enough that the SI accessors and the products
 # of a few of them (epsilon, window_samples, N0) stay finite and non-zero.
+# Integers (trials, seed) are kept within MAX_MAGNITUDE too.
 MAX_MAGNITUDE = 1e30
 MIN_MAGNITUDE = 1e-30
 
@@ -294,6 +298,12 @@ def _coerce(source: str, dotted: str, spec: Key, value: Any) -> Any:
                 value = int(value)
             else:
                 raise ScenarioError(source, dotted, f"must be an integer (got {_show(value)})")
+        if abs(value) > MAX_MAGNITUDE:  # the canonical JSON of content_hash prints it
+            raise ScenarioError(
+                source,
+                dotted,
+                f"must be at most {MAX_MAGNITUDE:g} in magnitude (got {_show(value)})",
+            )
     elif spec.kind == "bool":
         if not isinstance(value, bool):
             raise ScenarioError(source, dotted, f"must be true or false (got {_show(value)})")
