@@ -18,6 +18,7 @@ caller's backend is left alone).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -137,14 +138,21 @@ def _trial_of(events: pd.DataFrame, parameters: dict[str, Any]) -> _Trial:
     )
 
 
+def _spans(t: _Trial, start: str, end: str, who: str) -> Iterator[tuple[int, Any, pd.DataFrame]]:
+    """Each ``start`` event of the trial, in time order, with the ``end`` rows of the same
+    ``who`` (``link`` or ``terminal``) and field: (its position among the starts, the
+    start row, the end rows)."""
+    starts = t.ev[t.ev["event"] == start]
+    ends = t.ev[t.ev["event"] == end]
+    for i, (_, r) in enumerate(starts.iterrows()):
+        yield i, r, ends[(ends[who] == int(r[who])) & (ends["field"] == r["field"])]
+
+
 def _draw_fields(ax: Axes, t: _Trial) -> None:
     """Panel 1: a bar per field of each scanning terminal, tagged; the staring partner."""
-    starts = t.ev[t.ev["event"] == "field_start"]
-    ends = t.ev[t.ev["event"] == "field_end"]
-    for _, r in starts.iterrows():
+    for _, r, e in _spans(t, "field_start", "field_end", "link"):
         link = int(r["link"])
         fld = int(r["field"])
-        e = ends[(ends["link"] == link) & (ends["field"] == fld)]
         t1 = float(e["t_s"].iloc[0]) if len(e) else t.t_end
         ok = bool(e["snr_ok"].iloc[0]) if len(e) and pd.notna(e["snr_ok"].iloc[0]) else False
         t0 = float(r["t_s"])
@@ -192,12 +200,9 @@ def _draw_fields(ax: Axes, t: _Trial) -> None:
 
 def _draw_resets(ax: Axes, t: _Trial) -> None:
     """Panel 1: the reset manoeuvres of each terminal."""
-    resets = t.ev[t.ev["event"] == "reset_start"]
-    reset_ends = t.ev[t.ev["event"] == "reset_end"]
-    for _, r in resets.iterrows():
+    for i, r, re_ in _spans(t, "reset_start", "reset_end", "terminal"):
         term = int(r["terminal"])
         t0 = float(r["t_s"])
-        re_ = reset_ends[(reset_ends["terminal"] == term) & (reset_ends["field"] == r["field"])]
         t1 = float(re_["t_s"].iloc[0]) if len(re_) else t0
         if t1 > t0:
             ax.broken_barh(
@@ -209,7 +214,7 @@ def _draw_resets(ax: Axes, t: _Trial) -> None:
             "v",
             color="C3",
             ms=6,
-            label="reset" if term == 1 and r.name == resets.index[0] else None,
+            label="reset" if term == 1 and i == 0 else None,
         )
 
 
