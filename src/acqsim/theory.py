@@ -309,41 +309,36 @@ class ModelPoint:
     def _k(self, scale: float) -> float:
         return scale / (2.0 * self.kappa**2)
 
-    def _stare(self, scale: float, reset: float) -> float:
-        """Scan-stare E_M (eq. 19, or the general law) with C = ``scale``, E_a = ``reset``."""
+    def _multi_field(self, scale: float, reset: float, dual: bool) -> float:
+        """E_M (eq. 19) or, ``dual``, E~_M (eq. 34) with C = ``scale`` and E_a = ``reset``;
+        for an offset law other than Rayleigh, the general forms."""
         if self.p_s == 0.0:
             return math.inf  # no field can acquire
         if self.moments is not None:
-            return stare_energy_general(self.moments, self.p_r, self._k(scale), reset)
-        return stare_energy(self.eta, self.p_r, scale, reset)
-
-    def _dual(self, scale: float, reset: float) -> float:
-        """Dual-scan E~_M (eq. 34, or the general law) with C = ``scale``, E_a = ``reset``."""
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        if self.moments is not None:
-            return dual_energy_general(self.moments, self.p_r, self._k(scale), reset)
-        return dual_energy(self.eta, self.p_r, scale, reset)
+            general = dual_energy_general if dual else stare_energy_general
+            return general(self.moments, self.p_r, self._k(scale), reset)
+        closed = dual_energy if dual else stare_energy
+        return closed(self.eta, self.p_r, scale, reset)
 
     @property
     def stare_energy_J(self) -> float:
         """Scan-stare multi-field energy E_M (J)."""
-        return self._stare(self.energy_scale_J, self.reset_energy_J)
+        return self._multi_field(self.energy_scale_J, self.reset_energy_J, dual=False)
 
     @property
     def stare_time_s(self) -> float:
         """Scan-stare time T_M: E_M with P_t -> 1 W, E_a -> t_a (s)."""
-        return self._stare(self.time_scale_s, self.reset_time_s)
+        return self._multi_field(self.time_scale_s, self.reset_time_s, dual=False)
 
     @property
     def dual_energy_J(self) -> float:
         """Dual-scan multi-field energy E~_M, both terminals (J)."""
-        return self._dual(self.energy_scale_J, self.reset_energy_J)
+        return self._multi_field(self.energy_scale_J, self.reset_energy_J, dual=True)
 
     @property
     def dual_time_s(self) -> float:
         """Dual-scan time: E~_M with P_t -> 1 W, E_a -> t_a, halved (two terminals) (s)."""
-        return 0.5 * self._dual(self.time_scale_s, self.reset_time_s)
+        return 0.5 * self._multi_field(self.time_scale_s, self.reset_time_s, dual=True)
 
     @property
     def dual_p_s(self) -> float:
