@@ -19,17 +19,21 @@ to several hundred.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 from scipy import optimize
 
 from acqsim.physics.pointing import FouMoments, fou_moments
+from acqsim.scan.spiral import field_duration
 from acqsim.scenario import Scenario, design_transmit_power, link_budget
 
 __all__ = [
+    "DualPrediction",
     "ModelPoint",
+    "Prediction",
+    "StarePrediction",
     "coverage_at_power",
     "dual_energy",
     "dual_energy_general",
@@ -305,42 +309,36 @@ class ModelPoint:
     def _k(self, scale: float) -> float:
         return scale / (2.0 * self.kappa**2)
 
-    @property
-    def stare_energy_J(self) -> float:
+    def _multi_field(self, scale: float, reset: float, dual: bool) -> float:
+        """E_M (eq. 19) or, ``dual``, E~_M (eq. 34) with C = ``scale`` and E_a = ``reset``;
+        for an offset law other than Rayleigh, the general forms."""
         if self.p_s == 0.0:
             return math.inf  # no field can acquire
         if self.moments is not None:
-            k = self._k(self.energy_scale_J)
-            return stare_energy_general(self.moments, self.p_r, k, self.reset_energy_J)
-        return stare_energy(self.eta, self.p_r, self.energy_scale_J, self.reset_energy_J)
+            general = dual_energy_general if dual else stare_energy_general
+            return general(self.moments, self.p_r, self._k(scale), reset)
+        closed = dual_energy if dual else stare_energy
+        return closed(self.eta, self.p_r, scale, reset)
+
+    @property
+    def stare_energy_J(self) -> float:
+        """Scan-stare multi-field energy E_M (J)."""
+        return self._multi_field(self.energy_scale_J, self.reset_energy_J, dual=False)
 
     @property
     def stare_time_s(self) -> float:
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        if self.moments is not None:
-            k = self._k(self.time_scale_s)
-            return stare_energy_general(self.moments, self.p_r, k, self.reset_time_s)
-        return stare_energy(self.eta, self.p_r, self.time_scale_s, self.reset_time_s)
+        """Scan-stare time T_M: E_M with P_t -> 1 W, E_a -> t_a (s)."""
+        return self._multi_field(self.time_scale_s, self.reset_time_s, dual=False)
 
     @property
     def dual_energy_J(self) -> float:
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        if self.moments is not None:
-            k = self._k(self.energy_scale_J)
-            return dual_energy_general(self.moments, self.p_r, k, self.reset_energy_J)
-        return dual_energy(self.eta, self.p_r, self.energy_scale_J, self.reset_energy_J)
+        """Dual-scan multi-field energy E~_M, both terminals (J)."""
+        return self._multi_field(self.energy_scale_J, self.reset_energy_J, dual=True)
 
     @property
     def dual_time_s(self) -> float:
-        if self.p_s == 0.0:
-            return math.inf  # no field can acquire
-        """Dual-scan time: E~_M with P_t -> 1 W, E_a -> t_a, halved (two terminals)."""
-        if self.moments is not None:
-            k = self._k(self.time_scale_s)
-            return 0.5 * dual_energy_general(self.moments, self.p_r, k, self.reset_time_s)
-        return 0.5 * dual_energy(self.eta, self.p_r, self.time_scale_s, self.reset_time_s)
+        """Dual-scan time: E~_M with P_t -> 1 W, E_a -> t_a, halved (two terminals) (s)."""
+        return 0.5 * self._multi_field(self.time_scale_s, self.reset_time_s, dual=True)
 
     @property
     def dual_p_s(self) -> float:
@@ -492,7 +490,73 @@ def optimum(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
-def predict(scenario: Scenario) -> dict[str, Any]:
+@dataclass(frozen=True)
+class StarePrediction:
+    """Scan-stare multi-field energy E_M (eq. 19, J) and time T_M (s)."""
+
+    energy_J: float
+    time_s: float
+
+
+@dataclass(frozen=True)
+class DualPrediction:
+    """Dual-scan multi-field energy E~_M (eq. 34, J), time T~_M (s) and P~_S (-)."""
+
+    energy_J: float
+    time_s: float
+    P_S: float
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """What :func:`predict` returns: the closed forms of a scenario, SI units.
+
+    Attributes
+    ----------
+    transmit_power_W : float
+        P_t (eq. 7, or the scenario's fixed power), W.
+    P_U, P_SNR, P_R, P_S : float
+        Eqs. (9), (11), P_V P_SNR and (12), -.
+    scan_stare : StarePrediction
+        E_M (eq. 19) and T_M.
+    dual_scan : DualPrediction
+        E~_M (eq. 34), T~_M and P~_S.
+    optimum : dict
+        The paper's analytic optimum (:func:`optimum`), SI keys.
+    epsilon : float
+        v T_stat / (tau d), -.
+    field_duration_s : float
+        The paper's duration of one field, pi U^2 / (v d) (s): the area of the
+        FOU over the area scanned per second, an approximation of the spiral's
+        arc length over v (kept as the paper has it).
+    field_duration_exact_s : float
+        The duration of one field the simulation uses (s): the exact arc length
+        of the spiral out to U over v (:func:`acqsim.scan.spiral.field_duration`),
+        a little longer than ``field_duration_s`` (9e-5 relative for Table 1).
+    """
+
+    transmit_power_W: float
+    P_U: float
+    P_SNR: float
+    P_R: float
+    P_S: float
+    scan_stare: StarePrediction
+    dual_scan: DualPrediction
+    optimum: dict[str, Any]
+    epsilon: float
+    field_duration_s: float
+    field_duration_exact_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The prediction as nested dicts, in the order ``acqsim predict --json`` prints."""
+        return asdict(self)
+
+    def __getitem__(self, key: str) -> Any:
+        """``prediction["scan_stare"]["energy_J"]``: the entry ``key`` of :meth:`to_dict`."""
+        return self.to_dict()[key]
+
+
+def predict(scenario: Scenario) -> Prediction:
     """Predictions for a scenario, SI units (``acqsim predict --json`` shows them).
 
     Parameters
@@ -502,28 +566,27 @@ def predict(scenario: Scenario) -> dict[str, Any]:
 
     Returns
     -------
-    dict
+    Prediction
         Transmit power (eq. 7), P_U (eq. 9), P_SNR (eq. 11), P_R, P_S (eq. 12),
         scan-stare and dual-scan energy and time (eqs. 19, 34), the analytic
-        :func:`optimum`, epsilon and the duration of one field.
+        :func:`optimum`, epsilon and the duration of one field (the paper's
+        pi U^2/(v d) and the exact arc-length one); ``to_dict()``
+        (or indexing, ``predict(sc)["P_U"]``) gives the same as nested dicts.
     """
     pt = model_point(scenario)
-    return {
-        "transmit_power_W": pt.transmit_power_W,
-        "P_U": pt.p_u,
-        "P_SNR": pt.p_snr,
-        "P_R": pt.p_r,
-        "P_S": pt.p_s,
-        "scan_stare": {"energy_J": pt.stare_energy_J, "time_s": pt.stare_time_s},
-        "dual_scan": {
-            "energy_J": pt.dual_energy_J,
-            "time_s": pt.dual_time_s,
-            "P_S": pt.dual_p_s,
-        },
-        "optimum": optimum(scenario),
-        "epsilon": scenario.epsilon,
-        "field_duration_s": math.pi * scenario.fou**2 / (scenario.speed * scenario.pitch),
-    }
+    return Prediction(
+        transmit_power_W=pt.transmit_power_W,
+        P_U=pt.p_u,
+        P_SNR=pt.p_snr,
+        P_R=pt.p_r,
+        P_S=pt.p_s,
+        scan_stare=StarePrediction(energy_J=pt.stare_energy_J, time_s=pt.stare_time_s),
+        dual_scan=DualPrediction(energy_J=pt.dual_energy_J, time_s=pt.dual_time_s, P_S=pt.dual_p_s),
+        optimum=optimum(scenario),
+        epsilon=scenario.epsilon,
+        field_duration_s=math.pi * scenario.fou**2 / (scenario.speed * scenario.pitch),
+        field_duration_exact_s=field_duration(scenario.fou, scenario.pitch, scenario.speed),
+    )
 
 
 def mode_energy(scenario: Scenario, mode: str, pitch: float, coverage: float, fou: float) -> float:

@@ -21,12 +21,16 @@ from typing import Any
 from acqsim.errors import one_line
 
 __all__ = [
+    "DECIBEL",
     "SCHEMA",
+    "UNIT_FACTORS",
     "Key",
     "ScenarioError",
     "apply_overrides",
     "parse_override",
+    "to_si",
     "toml_value_error",
+    "unit_of",
     "validate",
 ]
 
@@ -47,7 +51,10 @@ class ScenarioError(ValueError):
         self.source = source
         self.key = key
         self.message = message
-        where = f"{source}: {key}: " if key else f"{source}: "
+        # a key as typed (an override's left-hand side) may be of any length
+        shown = f"{key}"
+        shown = shown if len(shown) <= 100 else shown[:97] + "..."
+        where = f"{source}: {shown}: " if key else f"{source}: "
         super().__init__(one_line(where + message))
 
 
@@ -59,6 +66,7 @@ Check = Callable[[Any], str | None]
 # Floats are kept within these magnitudes (or 0): far beyond any physical value
 # in the keys' units, and narrow enough that the SI accessors and the products
 # of a few of them (epsilon, window_samples, N0) stay finite and non-zero.
+# Integers (trials, seed) are kept within MAX_MAGNITUDE too.
 MAX_MAGNITUDE = 1e30
 MIN_MAGNITUDE = 1e-30
 
@@ -192,6 +200,75 @@ SCHEMA: dict[str, dict[str, Key]] = {
 }
 
 
+# ----------------------------------------------------------------- units ---
+
+#: The SI factor of each unit suffix a key's name may end with (``distance_km``:
+#: ``km``): the SI value is ``float(value) * factor``. A key without one of these
+#: suffixes is dimensionless (taken as it is); ``dB`` is converted to a linear
+#: ratio, ``10 ** (value / 10)``, by :func:`to_si`.
+UNIT_FACTORS: dict[str, float] = {
+    "km": 1e3,
+    "cm": 1e-2,
+    "mrad": 1e-3,
+    "urad": 1e-6,
+    "urad_per_s": 1e-6,
+    "nA": 1e-9,
+    "A_per_W": 1.0,
+    "mW": 1e-3,
+    "W": 1.0,
+    "J": 1.0,
+    "ms": 1e-3,
+    "s": 1.0,
+    "kHz": 1e3,
+    "Hz": 1.0,
+}
+
+#: The suffix of a key given in decibels (converted to a linear ratio).
+DECIBEL = "dB"
+
+
+def unit_of(key: str) -> str:
+    """The unit suffix of a scenario key, ``""`` for a dimensionless one.
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`SCHEMA` (``speed_urad_per_s``, ``snr_threshold_dB``).
+
+    Returns
+    -------
+    str
+        The longest suffix of :data:`UNIT_FACTORS` (or ``dB``) the name ends
+        with after an underscore (``urad_per_s``, ``dB``), or ``""``.
+    """
+    units = sorted([*UNIT_FACTORS, DECIBEL], key=len, reverse=True)
+    return next((u for u in units if key.endswith("_" + u)), "")
+
+
+def to_si(key: str, value: Any) -> float:
+    """The value of scenario key ``key`` in SI units, by the key's unit suffix.
+
+    Parameters
+    ----------
+    key : str
+        The key's name, which carries its unit (:func:`unit_of`).
+    value : Any
+        Its value in that unit (a number).
+
+    Returns
+    -------
+    float
+        ``float(value) * factor`` (:data:`UNIT_FACTORS`), ``10 ** (value / 10)``
+        for decibels, ``float(value)`` for a dimensionless key.
+    """
+    unit = unit_of(key)
+    if unit == DECIBEL:
+        return float(10.0 ** (float(value) / 10.0))
+    if unit == "":
+        return float(value)
+    return float(value) * UNIT_FACTORS[unit]
+
+
 def _suggest(name: Any, options: list[str]) -> str:
     near = difflib.get_close_matches(str(name)[:200], options, n=1, cutoff=0.5)
     return f" (did you mean {near[0]!r}?)" if near else f" (valid: {', '.join(sorted(options))})"
@@ -221,6 +298,12 @@ def _coerce(source: str, dotted: str, spec: Key, value: Any) -> Any:
                 value = int(value)
             else:
                 raise ScenarioError(source, dotted, f"must be an integer (got {_show(value)})")
+        if abs(value) > MAX_MAGNITUDE:  # the canonical JSON of content_hash prints it
+            raise ScenarioError(
+                source,
+                dotted,
+                f"must be at most {MAX_MAGNITUDE:g} in magnitude (got {_show(value)})",
+            )
     elif spec.kind == "bool":
         if not isinstance(value, bool):
             raise ScenarioError(source, dotted, f"must be true or false (got {_show(value)})")
@@ -360,8 +443,18 @@ def _cross_checks(c: dict[str, dict[str, Any]], source: str) -> None:
 
 
 def toml_value_error(exc: ValueError) -> str:
-    """The message of a ValueError that :mod:`tomllib` lets through (too many digits)."""
-    """The message for a non-TOMLDecodeError ValueError escaping tomllib."""
+    """The message of a ValueError that :mod:`tomllib` lets through (not a TOMLDecodeError).
+
+    Parameters
+    ----------
+    exc : ValueError
+        The error, e.g. from ``int()`` on an integer of more than 4300 digits.
+
+    Returns
+    -------
+    str
+        ``"an integer has too many digits"`` for that case, else ``str(exc)``.
+    """
     if "integer string conversion" in str(exc):
         return "an integer has too many digits"
     return str(exc)
