@@ -5,7 +5,7 @@ Table 1 medium, P_V = 0.95 (the scenario's), U = 1.3 kappa, d = d_opt(tau)
 point runs the same trials with the same master seed (common random numbers);
 each point's mean energy is the control-variate estimate of
 docs/estimators.md and each tau is compared with tau = 1/2 by the paired,
-controlled difference (``control_variates.paired_runs``).
+controlled difference (``acqsim.analysis.cv.runs.paired_runs``).
 
     python analysis/tau_controlled.py --out OUTDIR [--trials N] [--quick]
 """

@@ -23,7 +23,12 @@ def _html_table(rows: Sequence[tuple[str, ...]]) -> str:
     head = ("quantity", *head[1:]) if head and head[0] == "" else head
     th = "".join(f"<th>{html.escape(c)}</th>" for c in head)
     trs = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
-    return f"<table><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>"
+    return _wide(f"<table><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>")
+
+
+def _wide(table: str) -> str:
+    """A table in a box that scrolls sideways on a narrow screen (the page itself never does)."""
+    return f"<div class='wide'>{table}</div>"
 
 
 def summary_rows(a: RunAnalysis, fmt: Callable[[Any], str]) -> list[tuple[str, ...]]:
@@ -136,10 +141,13 @@ def write_html(
     """
     out = Path(path)
     parts = [
-        "<!doctype html><html><head><meta charset='utf-8'>",
-        "<title>acqsim analysis</title><style>body{font-family:sans-serif;margin:2em}"
+        "<!doctype html><html><head><meta charset='utf-8'>"
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        "<title>acqsim analysis</title><style>body{font-family:sans-serif;margin:1em 2em;"
+        "max-width:1400px}img{max-width:100%;height:auto}.wide{overflow-x:auto}"
         "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #bbb;"
-        "padding:3px 7px;text-align:right}td:first-child{text-align:left}</style></head><body>",
+        "padding:3px 7px;text-align:right}td:first-child{text-align:left}"
+        "@media (max-width:600px){body{margin:0.5em}}</style></head><body>",
     ]
     if isinstance(result, RunAnalysis):
         s = result.summary
@@ -157,7 +165,7 @@ def write_html(
         parts.append(f"<p><img src='data:image/png;base64,{png_data(report_figure(result))}'></p>")
         parts.append("<h2>Trials</h2>")
         parts.append(
-            result.trials.head(500).to_html(index=False, float_format=lambda x: f"{x:.6g}")
+            _wide(result.trials.head(500).to_html(index=False, float_format=lambda x: f"{x:.6g}"))
         )
     else:
         parts.append(f"<h1>Sweep {html.escape(str(result.path))}</h1>")
@@ -168,7 +176,7 @@ def write_html(
         if result.skipped:
             parts.append(f"<p>{len(result.skipped)} bad shard(s) skipped.</p>")
         parts.append(f"<p><img src='data:image/png;base64,{png_data(sweep_figure(result))}'></p>")
-        parts.append(result.table.to_html(index=False, float_format=lambda x: f"{x:.5g}"))
+        parts.append(_wide(result.table.to_html(index=False, float_format=lambda x: f"{x:.5g}")))
     parts.append("</body></html>")
     try:
         write_text(out, "\n".join(parts))
