@@ -31,7 +31,7 @@ from acqsim.analysis.reading import load_run
 from acqsim.analysis.report import write_csv as analysis_write_csv
 from acqsim.atomic import atomic_path
 from acqsim.runner.run import run
-from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
+from acqsim.scenario.model import Scenario, load_scenario, scenario_from_dict
 from acqsim.theory import model_point
 
 REPO = Path(__file__).resolve().parents[1]

@@ -3,7 +3,7 @@
 Run ``python benchmarks/sample_cost.py``; prints JSON on stdout: the median over
 repeats of the nanoseconds per generated detector sample for
 
-* ``vibration_2axes``: :meth:`acqsim.physics.vibration.VibrationModel.window`
+* ``vibration_2axes``: :meth:`acqsim.physics.vibration.model.VibrationModel.window`
   (σ = 10 µrad, 100 Hz band, 10 kHz), both axes, random numbers included;
 * ``turbulence``: :meth:`acqsim.physics.turbulence.TurbulenceModel.window`
   (α = 4.39, β = 2.56, γ = 0.5, coherence time 10 ms);
@@ -28,7 +28,7 @@ import scipy
 from numpy.typing import NDArray
 
 from acqsim.physics.turbulence import TurbulenceModel
-from acqsim.physics.vibration import VibrationModel
+from acqsim.physics.vibration.model import VibrationModel
 from acqsim.scan import spiral
 from acqsim.streams import BlockStream, stream_key
 
@@ -82,7 +82,7 @@ def main() -> None:
 
     from acqsim.engine.config import EngineConfig
     from acqsim.engine.link import LinkField
-    from acqsim.scenario import load_scenario
+    from acqsim.scenario.model import load_scenario
 
     root = Path(__file__).resolve().parents[1]
     cfg = EngineConfig.from_scenario(load_scenario(root / "scenarios" / "geo_ground_medium.toml"))

@@ -96,7 +96,7 @@ from acqsim.io.events import EventRecorder
 from acqsim.runner.run import run
 from acqsim.runner.shards import TRIAL_COLUMNS, tune_allocator
 from acqsim.scan import passes
-from acqsim.scenario import Scenario, load_scenario
+from acqsim.scenario.model import Scenario, load_scenario
 from acqsim.version import __version__
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -493,7 +493,7 @@ def cost_growth(base: Scenario, trials: int) -> dict[str, Any]:
 _RUN_TRIALS = """
 import json, sys, time
 import acqsim
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 sc = load_scenario(sys.argv[1], {"mission.mode": sys.argv[2]})
 n, seed = int(sys.argv[3]), int(sys.argv[4])
 acqsim.run(sc, trials=2, seed=seed, out=None, quiet=True, workers=1)  # warm caches

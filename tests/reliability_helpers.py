@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from acqsim.io.eventlog import read_events
-from acqsim.scenario import Scenario, load_scenario
+from acqsim.scenario.model import Scenario, load_scenario
 from paths import MEDIUM
 
 # a fast scenario: about 0.1 s a trial, one or two fields

@@ -24,7 +24,7 @@ from acqsim.io.events import EventRecorder
 from acqsim.runner.manifest import LEGACY_MANIFEST, MANIFEST
 from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name
-from acqsim.scenario import Scenario, load_scenario
+from acqsim.scenario.model import Scenario, load_scenario
 from acqsim.theory import model_point
 from paths import ROOT
 from reliability_helpers import fast_scenario

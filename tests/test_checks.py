@@ -15,7 +15,7 @@ from acqsim.engine.mission import simulate_trial
 from acqsim.errors import InputError
 from acqsim.io.events import EventRecorder
 from acqsim.runner import checks
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from reliability_helpers import MEDIUM, fast_scenario
 
 
@@ -108,7 +108,7 @@ def test_low_power_warning_and_predict() -> None:
     assert predict(low)["P_SNR"] == pytest.approx(2 * tau_eff, rel=1e-12)
     assert 0 < tau_eff < 0.5
     # at that tau_eff, eq. (7) gives back the fixed power (the construction, inverted)
-    from acqsim.scenario import link_budget
+    from acqsim.scenario.model import link_budget
 
     p_back = link_budget(base).transmit_power(
         base.divergence, base.vibration_std, base.pitch, tau_eff
@@ -229,7 +229,7 @@ def test_jitter_estimate_bounds_the_generator(overrides: tuple[str, ...]) -> Non
     """The jitter estimate is above what tracemalloc measures for building the generator,
     its skip-bound gain and one detector piece of both axes; and it is small (the
     polyphase design at 0.01 Hz would need tens of GB: that path is not taken)."""
-    from acqsim.physics.vibration import VibrationModel
+    from acqsim.physics.vibration.model import VibrationModel
     from acqsim.streams import BlockStream, stream_key
 
     sc = scen(*overrides)

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import acqsim
+from acqsim import theory
 from acqsim.analysis.compare import run_summary
 from acqsim.cli import main
-from acqsim.cli import predict as cli_predict
 from acqsim.cli import run as cli_run
 from acqsim.cli.format import dump_json, fmt, print_warnings
 from acqsim.errors import ParameterError, one_line
@@ -80,7 +80,7 @@ def test_closed_form_failure_is_one_line(
     def overflow(_: object) -> object:
         raise OverflowError("math range error")
 
-    monkeypatch.setattr(cli_predict, "predict", overflow)
+    monkeypatch.setattr(theory, "predict", overflow)  # cmd_predict imports it on use
     assert main(["predict", S]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {S}: the scenario's values are outside") and err.count("\n") == 1

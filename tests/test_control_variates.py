@@ -30,7 +30,7 @@ from acqsim.analysis.cv.estimator import cv_estimate, paired_difference, robust_
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import simulate_trial
 from acqsim.io.events import EventRecorder
-from acqsim.scenario import Scenario, design_transmit_power, load_scenario, scenario_from_dict
+from acqsim.scenario.model import Scenario, design_transmit_power, load_scenario, scenario_from_dict
 from acqsim.theory import model_point
 from paths import MEDIUM
 

@@ -37,7 +37,7 @@ from acqsim.cli import main
 from acqsim.errors import InputError, ParameterError
 from acqsim.io.eventlog import read_events
 from acqsim.runner.run import run
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from acqsim.theory import model_point
 from paths import MEDIUM
 

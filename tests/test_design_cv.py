@@ -38,7 +38,7 @@ from acqsim.analysis.design.optimize import optimize_simulated
 from acqsim.analysis.design.space import Candidate, analytic_start, batch_seed, design_space
 from acqsim.analysis.statistics import mean_interval
 from acqsim.runner.run import run
-from acqsim.scenario import Scenario, load_scenario
+from acqsim.scenario.model import Scenario, load_scenario
 from paths import MEDIUM
 
 SHARP = {

@@ -15,7 +15,7 @@ from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import simulate_trial
 from acqsim.io.events import EventRecorder
 from acqsim.scan import spiral
-from acqsim.scenario import Scenario, link_budget, load_scenario
+from acqsim.scenario.model import Scenario, link_budget, load_scenario
 from paths import MEDIUM, WEAK
 
 # A small mission (field of ~18 s, 1.8e5 samples) that `full` sampling can afford:

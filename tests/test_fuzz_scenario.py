@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from acqsim.scenario import Scenario, load_scenario, scenario_from_dict
+from acqsim.scenario.model import Scenario, load_scenario, scenario_from_dict
 from acqsim.scenario.schema import SCHEMA, ScenarioError, apply_overrides, parse_override
 from paths import MEDIUM
 

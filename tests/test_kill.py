@@ -32,7 +32,7 @@ from acqsim.io.eventlog import read_events, read_metadata
 from acqsim.runner.manifest import MANIFEST
 from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name, shard_ranges
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from reliability_helpers import (
     ACQSIM,
     FAST_ARGS,

@@ -12,7 +12,7 @@ import pytest
 from acqsim.io.eventlog import read_events
 from acqsim.launcher import wants_pool
 from acqsim.runner.run import run
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from paths import ROOT
 
 TABLE1 = ROOT / "scenarios" / "geo_ground_medium.toml"

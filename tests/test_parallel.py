@@ -24,7 +24,7 @@ import pytest
 from acqsim.cli import main
 from acqsim.io.eventlog import read_events
 from acqsim.runner.run import RunResult, run
-from acqsim.scenario import Scenario, load_scenario
+from acqsim.scenario.model import Scenario, load_scenario
 from paths import ROOT
 
 TABLE1 = ROOT / "scenarios" / "geo_ground_medium.toml"

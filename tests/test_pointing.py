@@ -19,7 +19,7 @@ from acqsim import theory
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import simulate_trial
 from acqsim.physics.pointing import FouMoments, OffsetLaw, draw_offset, fou_moments, offset_cdf
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from acqsim.scenario.schema import ScenarioError
 from reliability_helpers import MEDIUM, fast_scenario
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 
 from acqsim.runner.run import run
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from reliability_helpers import MEDIUM
 
 
@@ -60,7 +60,7 @@ def test_peak_memory_stays_flat_as_trials_grow(tmp_path: Path) -> None:
 _RSS = """
 import resource, sys, time
 from acqsim.runner.run import run
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 sc = load_scenario(sys.argv[1])
 t = time.perf_counter()
 r = run(sc, trials=int(sys.argv[2]), seed=1, out=sys.argv[3], shard_size=25)

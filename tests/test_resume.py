@@ -25,7 +25,7 @@ from acqsim.io.events import SCHEMA_VERSION
 from acqsim.runner.manifest import MANIFEST
 from acqsim.runner.run import run
 from acqsim.runner.shards import shard_name, shard_ranges
-from acqsim.scenario import scenario_from_dict
+from acqsim.scenario.model import scenario_from_dict
 from reliability_helpers import (
     FAST_ARGS,
     MEDIUM,

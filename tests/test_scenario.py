@@ -19,7 +19,7 @@ import pytest
 from acqsim.cli import main
 from acqsim.physics.channel import LinkBudget
 from acqsim.physics.turbulence import gamma_gamma_from_rytov
-from acqsim.scenario import Scenario, link_budget, load_scenario, scenario_from_dict
+from acqsim.scenario.model import Scenario, link_budget, load_scenario, scenario_from_dict
 from acqsim.scenario.schema import (
     SCHEMA,
     UNIT_FACTORS,
@@ -661,7 +661,7 @@ def test_content_hash_stable_and_canonical(tmp_path: Path) -> None:
     assert c.content_hash == a.content_hash
     # Stable across processes (no dependence on hash randomisation).
     code = (
-        "from acqsim.scenario import load_scenario; "
+        "from acqsim.scenario.model import load_scenario; "
         f"print(load_scenario({str(MEDIUM)!r}).content_hash)"
     )
     out = subprocess.run(

@@ -25,7 +25,7 @@ import pytest
 
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import TrialResult, simulate_trial
-from acqsim.scenario import Scenario, load_scenario
+from acqsim.scenario.model import Scenario, load_scenario
 from acqsim.theory import model_point
 from paths import MEDIUM, WEAK
 

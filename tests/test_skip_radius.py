@@ -3,7 +3,7 @@
 :func:`acqsim.skip.radius.skip_radius` skips every stretch whose nominal beam-receiver
 distance exceeds a radius, with a bound on the probability that a skipped
 window would have reached Q-bar. These tests measure that probability: windows
-of the simulator's jitter (:class:`acqsim.physics.vibration.VibrationModel`, counter
+of the simulator's jitter (:class:`acqsim.physics.vibration.model.VibrationModel`, counter
 streams) and Gamma-Gamma scintillation (:class:`acqsim.physics.turbulence.TurbulenceModel`)
 at a fixed nominal offset D, the fraction whose mean SNR reaches theta Q-bar,
 against :func:`acqsim.skip.moments.class_moment_bound` at the same D. The scenario is
@@ -26,8 +26,8 @@ import pytest
 
 from acqsim.engine.config import EngineConfig
 from acqsim.physics.turbulence import TurbulenceModel, gamma_gamma_from_rytov
-from acqsim.physics.vibration import JitterGenerator, VibrationModel
-from acqsim.scenario import load_scenario
+from acqsim.physics.vibration.model import JitterGenerator, VibrationModel
+from acqsim.scenario.model import load_scenario
 from acqsim.skip.bounds import CoverWindow, TurbulenceLaw
 from acqsim.skip.intervals import (
     LEVELS,
@@ -415,7 +415,7 @@ def test_no_jitter_with_scintillation_configures() -> None:
     correlations to compute (all taps zero) and a finite radius, without a warning
     (RuntimeWarnings are errors in this suite)."""
     from acqsim.engine.config import EngineConfig
-    from acqsim.scenario import load_scenario
+    from acqsim.scenario.model import load_scenario
     from acqsim.skip.intervals import interval_pair_correlations
     from paths import MEDIUM
 

@@ -14,7 +14,7 @@ import pytest
 from acqsim.analysis import compare, reading, sweeps
 from acqsim.cli import main
 from acqsim.errors import InputError
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from acqsim.theory import model_point
 from paths import ROOT
 from reliability_helpers import fast_scenario

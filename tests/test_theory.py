@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy import integrate
 
 from acqsim import theory
-from acqsim.scenario import link_budget, load_scenario
+from acqsim.scenario.model import link_budget, load_scenario
 from paths import MEDIUM, WEAK
 
 # ---------------------------------------------------------------- helpers ---
@@ -366,3 +366,47 @@ def test_field_duration_paper_and_exact() -> None:
     assert pred.field_duration_s == math.pi * scen.fou**2 / (scen.speed * scen.pitch)
     assert pred.field_duration_exact_s == EngineConfig.from_scenario(scen).field_duration_s
     assert 0 < pred.field_duration_exact_s / pred.field_duration_s - 1 < 1e-4
+
+
+def test_brent_root_is_scipys_brentq_float_for_float() -> None:
+    """theory._brentq (no SciPy import at start-up) follows scipy.optimize.brentq exactly."""
+    import math
+
+    import numpy as np
+    from scipy import optimize
+
+    from acqsim.theory import _brentq
+
+    rng = np.random.default_rng(17)
+    for ea_h in np.concatenate([10.0 ** rng.uniform(-6, 3, 400), [1e-12, 0.5, 1.0, 10.0]]):
+        ea = float(ea_h)
+
+        def f(eta: float, ea: float = ea) -> float:
+            return math.expm1(eta) - eta - ea
+
+        hi = math.log1p(ea) + 5.0
+        ours = _brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15)
+        assert ours == optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500)
+        for p_v in (0.3, 0.9, 0.99):
+
+            def g(eta: float, ea: float = ea, p_v: float = p_v) -> float:
+                return (
+                    math.exp(eta) * (2 - p_v)
+                    - 2 * (eta - p_v * eta + ea + 1)
+                    + p_v * math.exp(-eta)
+                )
+
+            hi2 = min(ea + 1.0, math.log(2 * ea + 2) + 1.0)
+            while g(hi2) <= 0.0:
+                hi2 += 1.0
+            ref = optimize.brentq(g, 0.0, hi2, xtol=1e-15, rtol=1e-15, maxiter=500)
+            assert _brentq(g, 0.0, hi2, xtol=1e-15, rtol=1e-15) == ref
+    # polynomial with an interior root, both bracket orders
+    for a, b in ((0.0, 3.0), (3.0, 0.0), (-2.0, 1.7)):
+        h = lambda x: x**3 - 2.0 * x - 1.0  # noqa: E731
+        if h(a) * h(b) < 0:
+            assert _brentq(h, a, b, 1e-14, 1e-14) == optimize.brentq(
+                h, a, b, xtol=1e-14, rtol=1e-14
+            )
+    with pytest.raises(ValueError, match="different signs"):
+        _brentq(lambda x: x * x + 1.0, -1.0, 1.0, 1e-12, 1e-12)

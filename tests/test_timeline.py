@@ -12,7 +12,7 @@ from acqsim.analysis.timeline import load_trial, time_unit, timeline_figure
 from acqsim.cli import main
 from acqsim.errors import InputError
 from acqsim.runner.run import run
-from acqsim.scenario import load_scenario
+from acqsim.scenario.model import load_scenario
 from paths import ROOT
 from reliability_helpers import fast_scenario
 

@@ -10,7 +10,7 @@ import pytest
 from numpy.typing import NDArray
 from scipy import signal
 
-from acqsim.physics.vibration import JitterGenerator, VibrationModel
+from acqsim.physics.vibration.model import JitterGenerator, VibrationModel
 from acqsim.physics.vibration.psd import from_psd_file, psd_std
 from acqsim.streams import BlockStream, stream_key
 
@@ -420,7 +420,7 @@ def test_multirate_std(lowfreq_series: tuple[NDArray[np.float64], ...]) -> None:
 
 def test_preset_files() -> None:
     # Every shipped preset reads (comment lines skipped), and the scenario key finds it.
-    from acqsim.scenario import load_scenario
+    from acqsim.scenario.model import load_scenario
     from acqsim.scenario.schema import ScenarioError, psd_presets
 
     medium = Path(__file__).parents[1] / "scenarios" / "geo_ground_medium.toml"
@@ -440,7 +440,7 @@ def test_preset_files() -> None:
     with pytest.raises(ScenarioError, match="unknown preset"):
         load_scenario(medium, ["vibration.preset=silex"])
     with pytest.raises(ScenarioError, match="preset or psd_file, not both"):
-        from acqsim.scenario import scenario_from_dict
+        from acqsim.scenario.model import scenario_from_dict
 
         raw = load_scenario(medium).to_dict()
         raw["vibration"].update(preset="lowfreq-gauss-markov-1Hz", psd_file="x.csv")

@@ -15,22 +15,22 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from acqsim.version import __version__
-
 if TYPE_CHECKING:
     from acqsim.runner.run import run
-    from acqsim.scenario import Scenario, load_scenario
+    from acqsim.scenario.model import Scenario, load_scenario
     from acqsim.scenario.schema import ScenarioError
     from acqsim.theory import predict
+    from acqsim.version import __version__
 
 __all__ = ["Scenario", "ScenarioError", "__version__", "load_scenario", "predict", "run"]
 
 _HOME = {
     "run": "acqsim.runner.run",
-    "Scenario": "acqsim.scenario",
+    "Scenario": "acqsim.scenario.model",
     "ScenarioError": "acqsim.scenario.schema",
-    "load_scenario": "acqsim.scenario",
+    "load_scenario": "acqsim.scenario.model",
     "predict": "acqsim.theory",
+    "__version__": "acqsim.version",  # package metadata: read on first use
 }
 
 

@@ -19,15 +19,15 @@ to several hundred.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy import optimize
 
 from acqsim.physics.pointing import FouMoments, fou_moments
 from acqsim.scan.spiral import field_duration
-from acqsim.scenario import Scenario, design_transmit_power, link_budget
+from acqsim.scenario.model import Scenario, design_transmit_power, link_budget
 
 __all__ = [
     "DualPrediction",
@@ -213,6 +213,54 @@ def ea_hat(
     return math.inf if den == 0.0 else speed * e_a / den
 
 
+def _brentq(f: Callable[[float], float], xa: float, xb: float, xtol: float, rtol: float) -> float:
+    """Brent's bracketed root of ``f`` on ``[xa, xb]`` (Brent 1973, ch. 4).
+
+    The iteration of ``scipy.optimize.brentq`` step for step (inverse quadratic
+    extrapolation, secant interpolation, bisection when a step is not short enough), so
+    the roots are the same floats; written here so that the closed forms load without
+    SciPy's optimiser (``acqsim predict`` starts in half a second). ``f(xa)`` and
+    ``f(xb)`` must differ in sign (or one be 0).
+    """
+    xpre, xcur = xa, xb
+    xblk = fblk = spre = scur = 0.0
+    fpre, fcur = f(xpre), f(xcur)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if math.copysign(1.0, fpre) == math.copysign(1.0, fcur):
+        raise ValueError("_brentq: f(xa) and f(xb) must have different signs")
+    for _ in range(500):
+        if fpre != 0.0 and fcur != 0.0 and math.copysign(1.0, fpre) != math.copysign(1.0, fcur):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre, scur = scur, stry  # a good short step
+            else:
+                spre = scur = sbis
+        else:
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else (delta if sbis > 0.0 else -delta)
+        fcur = f(xcur)
+    raise ArithmeticError("_brentq: no convergence in 500 iterations")
+
+
 def eta_opt_stare(ea_h: float) -> float:
     """Root of e^eta - eta - 1 - E^_a = 0, eq. (26), by bracketed root finding."""
     if ea_h <= 0.0:
@@ -226,7 +274,7 @@ def eta_opt_stare(ea_h: float) -> float:
     hi = math.log1p(ea_h) + 5.0  # e^hi - hi - 1 > E^_a there
     while f(hi) < 0.0:
         hi += 5.0
-    return float(optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
+    return _brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15)
 
 
 def g_dual(eta: float, p_v: float, ea_h: float) -> float:
@@ -254,7 +302,7 @@ def eta_opt_dual(ea_h: float, p_v: float) -> float:
     hi = min(ea_h + 1.0, math.log(2.0 * ea_h + 2.0) + 1.0)
     while f(hi) <= 0.0:
         hi += 1.0
-    return float(optimize.brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=500))
+    return _brentq(f, 0.0, hi, xtol=1e-15, rtol=1e-15)
 
 
 FIT_RANGE = (0.01, 10.0)
@@ -406,6 +454,8 @@ def _fou_opt_numeric(scenario: Scenario, mode: str, d_opt: float, omega: float) 
     Bounded scalar minimisation of log E over log U in [0.05 kappa, 5 kappa + 2 |b|]
     (kappa the RMS per-axis std, b the bias), ``xatol`` 1e-7 in log U.
     """
+    from scipy import optimize  # on first use (start-up)
+
     k = scenario.kappa
 
     def energy(log_u: float) -> float:
@@ -603,6 +653,8 @@ def optimize_numeric(scenario: Scenario) -> dict[str, Any]:
     and the paper's analytic optimum with their relative difference, SI units
     (``spiral_pitch_rad``, ``coverage_factor``, ``fou_rad``, ``energy_J``).
     """
+    from scipy import optimize  # on first use (start-up)
+
     analytic = optimum(scenario)
     d0 = analytic["spiral_pitch_rad"]
     k = scenario.kappa

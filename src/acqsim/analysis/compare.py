@@ -31,7 +31,7 @@ from acqsim.analysis.statistics import mean_interval, wilson_interval
 from acqsim.errors import ParameterError
 from acqsim.runner.run import RunResult
 from acqsim.runner.shards import trial_table
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.theory import ModelPoint, model_point
 
 __all__ = [

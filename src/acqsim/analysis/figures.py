@@ -23,7 +23,7 @@ from acqsim.analysis.reading import SWEEP_FILE
 from acqsim.analysis.sweeps import value_label
 from acqsim.atomic import atomic_path
 from acqsim.errors import InputError
-from acqsim.scenario import scenario_from_dict
+from acqsim.scenario.model import scenario_from_dict
 from acqsim.scenario.schema import ScenarioError
 from acqsim.theory import model_point
 

@@ -42,7 +42,7 @@ from acqsim.analysis.cv.runs import run_model
 from acqsim.atomic import write_text
 from acqsim.errors import InputError, ParameterError
 from acqsim.runner.run import DEFAULT_SHARD, RunOptions, RunResult, run
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 
 __all__ = [
     "PRECISION_FILE",

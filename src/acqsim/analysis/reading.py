@@ -21,7 +21,7 @@ import pyarrow as pa
 from acqsim.errors import InputError
 from acqsim.io.eventlog import LogError, ShardInfo, file_digest, read_events, read_metadata
 from acqsim.runner.manifest import MANIFEST, manifest_path
-from acqsim.scenario import Scenario, scenario_from_dict
+from acqsim.scenario.model import Scenario, scenario_from_dict
 from acqsim.scenario.schema import ScenarioError
 
 __all__ = [

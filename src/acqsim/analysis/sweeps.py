@@ -23,7 +23,7 @@ from acqsim.analysis.reading import LEGACY_SWEEP_FILE, SWEEP_FILE, sweep_file
 from acqsim.atomic import write_text
 from acqsim.errors import ParameterError
 from acqsim.runner.run import RunResult, run
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 
 __all__ = [
     "SweepPoint",

@@ -20,17 +20,35 @@ from acqsim.cli import analyze, predict, run
 from acqsim.cli.options import Parser, UsageError
 from acqsim.errors import InputError, one_line
 from acqsim.scenario.schema import ScenarioError
-from acqsim.version import __version__
 
 __all__ = ["build_parser", "main"]
 
 Handler = Callable[[argparse.Namespace], int]
 
 
+class _Version(argparse.Action):
+    """``--version``: the package version (read from its metadata only when asked)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS) -> None:
+        super().__init__(
+            option_strings,
+            dest=dest,
+            default=argparse.SUPPRESS,
+            nargs=0,
+            help="show the version and exit",
+        )
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        from acqsim.version import __version__
+
+        print(f"acqsim {__version__}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``acqsim`` parser with every subcommand registered."""
     parser = Parser(prog="acqsim", description=__doc__.splitlines()[0] if __doc__ else None)
-    parser.add_argument("--version", action="version", version=f"acqsim {__version__}")
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", parser_class=Parser, required=True)
     predict.register(sub)  # predict, optimize
     run.register(sub)  # run

@@ -6,9 +6,8 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from acqsim.analysis import compare, figures, reading, report, sweeps, timeline
 from acqsim.cli.format import dump_json, fmt, table
 from acqsim.cli.options import (
     RUN_OPTION_FLAGS,
@@ -20,9 +19,13 @@ from acqsim.cli.options import (
     scenario_of,
 )
 from acqsim.errors import InputError
-from acqsim.runner.checks import check_engine_inputs
-from acqsim.runner.manifest import manifest_path
-from acqsim.runner.run import RunResult
+
+if TYPE_CHECKING:
+    from acqsim.analysis.compare import SweepAnalysis
+    from acqsim.runner.run import RunResult
+
+# The analysis and runner modules (pandas, SciPy, the engine) are imported by the command
+# that needs them, so that ``acqsim --help`` and ``acqsim predict`` start fast.
 
 __all__ = ["cmd_analyze", "cmd_sweep", "cmd_timeline", "register"]
 
@@ -92,6 +95,8 @@ def _plot_dir(path: str) -> Path:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     """``acqsim analyze``: a run or sweep directory against the closed forms."""
+    from acqsim.analysis import compare, figures, report
+
     with as_flags(base="--base"):
         result = compare.analyze_path(args.run_dir, skip_bad=args.skip_bad, base=args.base)
     if isinstance(result, compare.SweepAnalysis):
@@ -124,7 +129,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-def print_sweep(sa: compare.SweepAnalysis, args: argparse.Namespace) -> int:
+def print_sweep(sa: SweepAnalysis, args: argparse.Namespace) -> int:
     """Print (and write the figure, CSV and HTML of) a sweep analysis.
 
     Parameters
@@ -139,6 +144,8 @@ def print_sweep(sa: compare.SweepAnalysis, args: argparse.Namespace) -> int:
     int
         The exit status, 0.
     """
+    from acqsim.analysis import figures, reading, report
+
     d = _plot_dir(str(args.plots or sa.path / reading.SWEEP_REPORT_DIR))
     written = [figures.save_figure(figures.sweep_figure(sa), d / "sweep-analysis.png")]
     csv = d / "analysis.csv"
@@ -229,6 +236,10 @@ def _interval(r: Any, mean: str, lo: str, hi: str) -> str:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``acqsim sweep``: run every grid point, then print the sweep's analysis."""
+    from acqsim.analysis import compare, sweeps
+    from acqsim.runner.checks import check_engine_inputs
+    from acqsim.runner.manifest import manifest_path
+
     params = args.param or []
     values = args.values or []
     if not params:
@@ -283,6 +294,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_timeline(args: argparse.Namespace) -> int:
     """``acqsim timeline``: the figure of one trial's events."""
+    from acqsim.analysis import figures, timeline
+
     with as_flags(trial="--trial"):
         events, params = timeline.load_trial(args.run_dir, args.trial)
     out = Path(args.out) if args.out else Path(f"timeline-trial-{args.trial}.png")

@@ -8,9 +8,6 @@ import sys
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from rich.console import Console
-from rich.table import Table
-
 from acqsim.errors import one_line
 
 __all__ = [
@@ -102,6 +99,9 @@ def table(title: str, rows: Sequence[tuple[str, ...]]) -> str:
     str
         The table as printed (110 columns wide, no colour).
     """
+    from rich.console import Console  # loaded by the commands that print a table
+    from rich.table import Table
+
     out = Table(title=title)
     width = max(len(r) for r in rows)
     header: tuple[str, ...] = ("quantity",) + ("",) * (width - 1)

@@ -9,11 +9,8 @@ import argparse
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from acqsim.analysis.design.figure import optimize_figure
-from acqsim.analysis.design.optimize import DesignSettings, optimize_simulated
-from acqsim.analysis.design.space import DEFAULT_PARAMS
 from acqsim.cli.format import dump_json, fmt, table
 from acqsim.cli.options import (
     RUN_OPTION_FLAGS,
@@ -25,8 +22,9 @@ from acqsim.cli.options import (
     workers_of,
 )
 from acqsim.errors import InputError
-from acqsim.runner.checks import check_engine_inputs
-from acqsim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from acqsim.scenario.model import Scenario
 
 __all__ = ["add_arguments", "cmd_simulate", "print_optimum"]
 
@@ -92,6 +90,11 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
     ``analytic_units`` converts the closed-form optimum to the command line's
     units (as ``acqsim optimize`` prints it without ``--simulate``).
     """
+    from acqsim.analysis.design.figure import optimize_figure
+    from acqsim.analysis.design.optimize import DesignSettings, optimize_simulated
+    from acqsim.analysis.design.space import DEFAULT_PARAMS
+    from acqsim.runner.checks import check_engine_inputs
+
     scenario = scenario_of(args)
     check_engine_inputs(scenario)
     params = DEFAULT_PARAMS

@@ -7,10 +7,12 @@ import contextlib
 import math
 import os
 from collections.abc import Callable, Iterator
-from typing import NoReturn, TypeVar
+from typing import TYPE_CHECKING, NoReturn, TypeVar
 
 from acqsim.errors import InputError, ParameterError
-from acqsim.scenario import Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from acqsim.scenario.model import Scenario
 
 __all__ = [
     "RUN_OPTION_FLAGS",
@@ -148,6 +150,8 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 def scenario_of(args: argparse.Namespace) -> Scenario:
     """The scenario named by ``args.scenario`` with the ``--set`` overrides applied."""
+    from acqsim.scenario.model import load_scenario  # SciPy: loaded when a command needs it
+
     return load_scenario(args.scenario, overrides=list(args.set or []))
 
 

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from acqsim.cli import optimize_sim
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
 from acqsim.cli.options import add_scenario_args, scenario_of
 from acqsim.errors import InputError
-from acqsim.runner.checks import scenario_warnings
-from acqsim.scenario import Scenario
-from acqsim.theory import optimize_numeric, predict
+
+if TYPE_CHECKING:
+    from acqsim.scenario.model import Scenario
 
 __all__ = ["UNITS", "cmd_optimize", "cmd_predict", "in_units", "register"]
 
@@ -65,6 +65,9 @@ def in_units(obj: Any) -> Any:
 
 def cmd_predict(args: argparse.Namespace) -> int:
     """``acqsim predict``: eqs. (7)-(47) for the scenario, as a table or JSON."""
+    from acqsim.runner.checks import scenario_warnings
+    from acqsim.theory import predict
+
     scenario = scenario_of(args)
     out = in_units(_closed_form(predict, scenario).to_dict())
     print_warnings(scenario_warnings(scenario, None))
@@ -104,6 +107,8 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     """``acqsim optimize``: the numeric optimum beside the paper's analytic one."""
+    from acqsim.theory import optimize_numeric
+
     if args.simulate:
         return optimize_sim.cmd_simulate(args, in_units)
     scenario = scenario_of(args)

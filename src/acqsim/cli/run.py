@@ -6,10 +6,8 @@ import argparse
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from acqsim.analysis import precision as prec
-from acqsim.analysis.compare import run_summary
 from acqsim.cli.format import dump_json, fmt, print_warnings, table
 from acqsim.cli.options import (
     RUN_OPTION_FLAGS,
@@ -21,9 +19,14 @@ from acqsim.cli.options import (
     workers_of,
 )
 from acqsim.errors import InputError
-from acqsim.runner.checks import check_engine_inputs, scenario_warnings
-from acqsim.runner.run import DEFAULT_SHARD, RunOptions, RunResult, run
-from acqsim.scenario import Scenario
+
+if TYPE_CHECKING:
+    from acqsim.analysis import precision as prec
+    from acqsim.runner.run import RunResult
+    from acqsim.scenario.model import Scenario
+
+# The runner and the analysis (pandas, SciPy, the engine) are imported by the command
+# itself, so that ``acqsim --help`` does not load them.
 
 __all__ = ["cmd_run", "print_run", "register", "simulate"]
 
@@ -125,6 +128,8 @@ def _cv_rows(e: dict[str, Any], t: dict[str, Any]) -> list[tuple[str, ...]]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``acqsim run``: simulate, then print the simulated means beside the closed form."""
+    from acqsim.analysis.compare import run_summary
+
     scenario = scenario_of(args)
     result, stopped = simulate(scenario, args)
     summary = run_summary(result)
@@ -160,6 +165,10 @@ def simulate(
     InputError
         One line naming the flag (library errors, an unwritable ``--out``).
     """
+    from acqsim.analysis import precision as prec
+    from acqsim.runner.checks import check_engine_inputs, scenario_warnings
+    from acqsim.runner.run import DEFAULT_SHARD, RunOptions, run
+
     target = None if args.precision is None else prec.parse_precision(args.precision)
     if args.pilot is not None and target is None:
         raise InputError("--pilot: only with --precision")

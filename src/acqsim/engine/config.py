@@ -9,11 +9,11 @@ from typing import Any
 from acqsim.engine.kernel import KERNELS, default_kernel
 from acqsim.physics.channel import LinkBudget
 from acqsim.physics.turbulence import TurbulenceModel
-from acqsim.physics.vibration import JitterGenerator, VibrationModel
+from acqsim.physics.vibration.model import JitterGenerator, VibrationModel
 from acqsim.physics.vibration.polyphase import PolyphaseJitter
 from acqsim.physics.vibration.psd import from_psd_file
 from acqsim.scan import spiral
-from acqsim.scenario import Scenario, design_transmit_power, link_budget
+from acqsim.scenario.model import Scenario, design_transmit_power, link_budget
 from acqsim.skip.intervals import interval_pair_correlations
 from acqsim.skip.moments import jitter_splits
 from acqsim.skip.radius import SkipBoundInputs, SkipRadius, skip_radius

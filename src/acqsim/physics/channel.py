@@ -1,7 +1,7 @@
 """The optical channel: link budget, Gaussian beam, coherent SNR (and the skip radius).
 
-Plain NumPy on SI floats (no scenario: :func:`acqsim.scenario.link_budget`
-and :func:`acqsim.scenario.design_transmit_power` turn a scenario into these
+Plain NumPy on SI floats (no scenario: :func:`acqsim.scenario.model.link_budget`
+and :func:`acqsim.scenario.model.design_transmit_power` turn a scenario into these
 numbers). The link budget that sizes the transmit power (eqs. 3-7 of the seed
 paper) lives here because both the closed-form model (:mod:`acqsim.theory`)
 and the simulator (:mod:`acqsim.engine`) need it; the engine must not import

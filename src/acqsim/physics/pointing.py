@@ -34,7 +34,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import integrate, special
 
 from acqsim.streams import StreamKind, stream_seed
 
@@ -143,6 +142,8 @@ def _phi(z: float) -> float:
 
 def _slab(law: OffsetLaw, r: float, u: float, moment: bool) -> float:
     """Integrand over u (x = r sin u) of P(rho <= r), or of E[rho^2; rho <= r]."""
+    from scipy import special  # SciPy on first use (start-up)
+
     x = r * math.sin(u)
     h = r * math.cos(u)
     zx = (x - law.bias_x) / law.std_x
@@ -166,6 +167,8 @@ def _slab(law: OffsetLaw, r: float, u: float, moment: bool) -> float:
 
 
 def _quad(law: OffsetLaw, r: float, moment: bool, rtol: float) -> float:
+    from scipy import integrate  # SciPy on first use (start-up)
+
     if r <= 0.0:
         return 0.0
     val, _ = integrate.quad(
@@ -217,6 +220,8 @@ def fou_moments(law: OffsetLaw, fou: float, rtol: float = 1e-13) -> FouMoments:
         m2 = 2.0 * k2 * (p_u - eta * e)
         f2 = 2.0 * k2 * (eta - 2.0 * p_u - 0.5 * math.expm1(-2.0 * eta))
         return FouMoments(fou, p_u, m2, f2)
+    from scipy import integrate  # SciPy on first use (start-up)
+
     p_u = offset_cdf(law, fou, rtol)
     m2 = _quad(law, fou, True, rtol)
 

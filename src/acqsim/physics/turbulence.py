@@ -30,7 +30,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import integrate, interpolate, special
 
 from acqsim.streams import BlockStream
 
@@ -110,6 +109,8 @@ def gamma_gamma_pdf(
     numpy.ndarray
         Density (1/unit of h), same shape as ``h``.
     """
+    from scipy import special  # SciPy on first use (start-up)
+
     _check_shapes(alpha, beta, scale)
     x = np.asarray(h, dtype=np.float64) / scale
     pos = x > 0.0
@@ -157,6 +158,8 @@ def gamma_gamma_cdf(
     numpy.ndarray
         ``F(h)``, same shape as ``h``; 0 for ``h <= γ x_lo``.
     """
+    from scipy import integrate, interpolate, special  # SciPy on first use (start-up)
+
     _check_shapes(alpha, beta, scale)
     eps = 1e-14
     lo = special.gammaincinv(alpha, eps) / alpha * special.gammaincinv(beta, eps) / beta

@@ -42,13 +42,18 @@ import csv
 import itertools
 import math
 import os
+from typing import TYPE_CHECKING
 
-from acqsim.engine.link import PIECE
 from acqsim.errors import InputError
-from acqsim.physics.vibration import VibrationModel
 from acqsim.physics.vibration.psd import from_psd_file
 from acqsim.scan import spiral
-from acqsim.scenario import Scenario, design_transmit_power
+from acqsim.scenario.model import design_transmit_power
+
+if TYPE_CHECKING:
+    from acqsim.scenario.model import Scenario
+
+# The engine and the jitter generators (numba, scipy.signal) are imported by the checks of
+# a simulation, not by those of the closed form (``acqsim predict`` starts without them).
 
 __all__ = [
     "COHERENCE_WINDOWS",
@@ -105,6 +110,8 @@ def expected_consistency(epsilon: float) -> float:
 
 def _piece_layout(scenario: Scenario) -> tuple[int, int]:
     """(samples, window ends) held at once by one detector piece."""
+    from acqsim.engine.link import PIECE
+
     n = scenario.window_samples
     if scenario.snr_averaging == "block":
         step = max(1, PIECE // n) * n
@@ -115,11 +122,11 @@ def _piece_layout(scenario: Scenario) -> tuple[int, int]:
 def jitter_bytes(scenario: Scenario) -> int:
     """Estimated peak memory (bytes) of the jitter generator for one detector piece.
 
-    :func:`acqsim.physics.vibration.generator_bytes` (design and one window); 0 without
+    :func:`acqsim.physics.vibration.model.generator_bytes` (design and one window); 0 without
     jitter or when the PSD file or the band cannot be read (the engine's input
     check reports that).
     """
-    from acqsim.physics.vibration import generator_bytes
+    from acqsim.physics.vibration.model import generator_bytes
 
     if scenario.vibration_std == 0.0:
         return 0
@@ -235,7 +242,7 @@ def _coherence_warning(scenario: Scenario) -> str | None:
 
 
 def _low_power_warning(scenario: Scenario) -> str | None:
-    from acqsim.scenario import link_budget
+    from acqsim.scenario.model import link_budget
     from acqsim.theory import coverage_at_power, p_snr
 
     fixed = scenario.fixed_transmit_power_W
@@ -343,6 +350,8 @@ def check_engine_inputs(scenario: Scenario) -> None:
     InputError
         Naming the PSD file or the keys of the jitter band.
     """
+    from acqsim.physics.vibration.model import VibrationModel
+
     psd = None
     path = scenario.psd_file
     if path is not None:

@@ -32,7 +32,7 @@ from acqsim.atomic import temp_path, write_text
 from acqsim.errors import ParameterError
 from acqsim.io.eventlog import LogError, file_digest, read_events, read_metadata
 from acqsim.runner.shards import shard_name, summaries_from_events, typed_trials
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.version import __version__
 
 __all__ = [

@@ -23,7 +23,7 @@ from acqsim.progress import ProgressBar
 from acqsim.runner.executors import Shard, execute, in_process
 from acqsim.runner.manifest import ManifestWriter, dir_lock, reused_shards, run_manifest
 from acqsim.runner.shards import TRIAL_COLUMNS, shard_name, shard_ranges, typed_trials
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 
 __all__ = ["DEFAULT_SHARD", "RunOptions", "RunResult", "run"]
 

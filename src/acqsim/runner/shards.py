@@ -23,7 +23,7 @@ from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import TrialResult, simulate_trial
 from acqsim.io.eventlog import write_shard
 from acqsim.io.events import EventRecorder
-from acqsim.scenario import scenario_from_dict
+from acqsim.scenario.model import scenario_from_dict
 
 __all__ = [
     "TRIAL_COLUMNS",

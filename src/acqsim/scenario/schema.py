@@ -4,7 +4,7 @@ Keys carry their unit in the name (``divergence_urad``, ``distance_km``). Every
 key is validated at load time: its type, its physical range, and unknown keys
 are rejected with the nearest valid name suggested. Errors raise
 :class:`ScenarioError`, whose message is one line naming the file, the key and
-what is wrong. :mod:`acqsim.scenario` builds the :class:`~acqsim.scenario.Scenario`
+what is wrong. :mod:`acqsim.scenario.model` builds the :class:`~acqsim.scenario.model.Scenario`
 on top.
 """
 

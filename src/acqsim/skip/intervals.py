@@ -197,7 +197,7 @@ class IntervalBound:
         interval n_c (``turb``, required).
     jitter_gain : float, optional
         G (rad), the jitter generator's gain from its white numbers
-        (:meth:`acqsim.physics.vibration.VibrationModel.operator_norm`); enables the
+        (:meth:`acqsim.physics.vibration.model.VibrationModel.operator_norm`); enables the
         Gaussian-concentration tail of C.
     jitter_memory : int, optional
         Samples beyond which two jitter samples are independent (the polyphase

@@ -229,7 +229,7 @@ def jitter_splits(
     """Core/tail splits of a polyphase jitter FIR for the skip bound.
 
     The jitter at sample n = qL + p is sum_m w[q - m] h[p + mL] (m = 0..M-1,
-    :class:`acqsim.physics.vibration.VibrationModel`). For a core of c consecutive
+    :class:`acqsim.physics.vibration.model.VibrationModel`). For a core of c consecutive
     central taps, samples c L apart have independent cores.
 
     Parameters

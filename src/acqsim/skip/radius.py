@@ -81,7 +81,7 @@ class SkipBoundInputs:
         Bound on the probability that a skipped stretch would have reached Q-bar.
     vibration_gain : float, optional
         G (rad), the jitter generator's gain from its white numbers
-        (``operator_norm`` of :func:`acqsim.physics.vibration.VibrationModel`);
+        (``operator_norm`` of :func:`acqsim.physics.vibration.model.VibrationModel`);
         enables the concentration bound.
     turbulence : (float, float, int), optional
         (alpha, beta, samples per coherence interval) when h_c scintillates.

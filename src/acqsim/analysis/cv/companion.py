@@ -21,7 +21,7 @@ from scipy import integrate, special
 
 from acqsim.physics.pointing import pointing_draw
 from acqsim.scan.spiral import arc_length, field_duration
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.streams import fov_draw
 
 __all__ = [

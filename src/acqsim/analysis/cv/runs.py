@@ -14,7 +14,7 @@ import numpy as np
 from acqsim.analysis.cv.companion import CompanionModel, companion_controls
 from acqsim.analysis.cv.estimator import cv_fields, paired_difference
 from acqsim.physics.pointing import pointing_draw
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.streams import fov_draw
 
 __all__ = [

@@ -15,7 +15,7 @@ from typing import Any
 
 from acqsim.runner.executors import DaskClient, dask_client, dask_completed, worker_pool
 from acqsim.runner.run import run
-from acqsim.scenario import scenario_from_dict
+from acqsim.scenario.model import scenario_from_dict
 
 __all__ = ["Executor", "Task"]
 

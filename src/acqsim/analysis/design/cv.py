@@ -53,7 +53,7 @@ from acqsim.analysis.cv.companion import CompanionModel, companion_controls
 from acqsim.analysis.cv.estimator import CVEstimate, cv_estimate, robust_cv_estimate
 from acqsim.analysis.design.space import Candidate, batch_seed
 from acqsim.analysis.design.stats import trial_interval
-from acqsim.scenario import Scenario, design_transmit_power
+from acqsim.scenario.model import Scenario, design_transmit_power
 
 __all__ = [
     "DesignControls",

@@ -10,7 +10,7 @@ import numpy as np
 from acqsim.analysis.design.space import Param
 from acqsim.analysis.design.stats import Surface, closed_form_energy
 from acqsim.analysis.statistics import Z95
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

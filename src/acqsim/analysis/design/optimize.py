@@ -109,7 +109,7 @@ from acqsim.analysis.statistics import Z95
 from acqsim.atomic import write_text
 from acqsim.errors import ParameterError
 from acqsim.progress import ProgressBar
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.theory import optimize_numeric
 
 __all__ = [

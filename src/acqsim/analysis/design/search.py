@@ -27,7 +27,7 @@ from acqsim.analysis.design.batches import Executor, Task
 from acqsim.analysis.design.cv import DesignControls, controlled_of, plain_of
 from acqsim.analysis.design.space import Candidate, Param, batch_seed, canonical, design_dir_name
 from acqsim.progress import ProgressBar
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 
 __all__ = ["Job", "Search"]
 

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acqsim.errors import ParameterError
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.scenario.schema import SCHEMA
 from acqsim.theory import optimum
 

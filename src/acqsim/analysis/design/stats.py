@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from acqsim.analysis.design.space import Candidate, Param
 from acqsim.analysis.statistics import mean_interval
-from acqsim.scenario import Scenario
+from acqsim.scenario.model import Scenario
 from acqsim.theory import model_point
 
 __all__ = ["Surface", "adjusted_means", "closed_form_energy", "fit_surface", "trial_interval"]

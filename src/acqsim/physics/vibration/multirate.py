@@ -1,6 +1,6 @@
 """The multi-rate jitter generator: bands of FIRs at decreasing rates, cubic interpolation.
 
-:class:`MultirateJitter`, built by :func:`acqsim.physics.vibration.VibrationModel`
+:class:`MultirateJitter`, built by :func:`acqsim.physics.vibration.model.VibrationModel`
 for ``method="multirate"`` (low bandwidths, whose polyphase design would be too
 long, and low-frequency PSD content it cannot resolve; the package notes give
 the design, its accuracy and cost).
@@ -276,14 +276,14 @@ def band_plan(
 class MultirateJitter:
     """Two jitter axes, each the sum of :class:`MultirateBand` outputs (package notes).
 
-    Built by :func:`acqsim.physics.vibration.VibrationModel`, which checks
+    Built by :func:`acqsim.physics.vibration.model.VibrationModel`, which checks
     the inputs and finds ``lowest_Hz``.
 
     Parameters
     ----------
     std_rad, bandwidth_Hz, sample_rate_Hz, psd
         σ (rad), ``B`` (Hz), ``f_s`` (Hz) and the PSD shape (or None), as for
-        :func:`acqsim.physics.vibration.VibrationModel`.
+        :func:`acqsim.physics.vibration.model.VibrationModel`.
     lowest_Hz : float
         The PSD's lowest frequency of detail below ``B`` (Hz,
         :func:`acqsim.physics.vibration.psd.lowest_detail_Hz`).
@@ -409,7 +409,7 @@ class MultirateJitter:
         """Jitter of both axes at detector samples ``n0 .. n1-1`` of a field (rad).
 
         Band ``b`` of an axis draws from lane ``b.lane`` of the axis's stream.
-        See :meth:`acqsim.physics.vibration.JitterGenerator.window`.
+        See :meth:`acqsim.physics.vibration.model.JitterGenerator.window`.
         """
         n0, n1 = window_range(n0, n1)
         if n1 == n0 or self.std_rad == 0.0:

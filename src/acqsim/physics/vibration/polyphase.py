@@ -1,6 +1,6 @@
 """The polyphase jitter generator: white numbers at a low rate through one upsampling FIR.
 
-Used by :func:`acqsim.physics.vibration.VibrationModel` for ``method="polyphase"``
+Used by :func:`acqsim.physics.vibration.model.VibrationModel` for ``method="polyphase"``
 (the default where the design is short enough and resolves the PSD).
 
 Design
@@ -73,13 +73,13 @@ __all__ = ["PolyphaseJitter"]
 class PolyphaseJitter:
     """Two jitter axes from one polyphase upsampling FIR (module notes).
 
-    :func:`acqsim.physics.vibration.VibrationModel` checks the inputs, derives
+    :func:`acqsim.physics.vibration.model.VibrationModel` checks the inputs, derives
     ``upsample`` and ``taps_per_phase`` and builds it.
 
     Parameters
     ----------
     std_rad, bandwidth_Hz, sample_rate_Hz, psd
-        As for :func:`acqsim.physics.vibration.VibrationModel`: σ (rad), ``B``
+        As for :func:`acqsim.physics.vibration.model.VibrationModel`: σ (rad), ``B``
         (Hz), ``f_s`` (Hz), the PSD shape or None (flat).
     upsample : int
         ``L``, detector samples per low-rate number.
@@ -205,7 +205,7 @@ class PolyphaseJitter:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Jitter of both axes at detector samples ``n0 .. n1-1`` of a field (rad).
 
-        See :meth:`acqsim.physics.vibration.JitterGenerator.window`.
+        See :meth:`acqsim.physics.vibration.model.JitterGenerator.window`.
         """
         n0, n1 = window_range(n0, n1)
         if n1 == n0 or self.std_rad == 0.0:

@@ -1,7 +1,7 @@
 """Platform jitter PSDs: validation, the std of a PSD, and PSD files.
 
 Plain NumPy on SI floats; the one-sided PSDs here (Hz, rad²/Hz) shape the
-generator of :class:`acqsim.physics.vibration.VibrationModel`.
+generator of :class:`acqsim.physics.vibration.model.VibrationModel`.
 """
 
 from __future__ import annotations
