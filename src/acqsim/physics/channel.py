@@ -1,4 +1,4 @@
-"""The optical channel: link budget, Gaussian beam, coherent SNR (and the skip radius).
+"""The optical channel: link budget, Gaussian beam, coherent SNR.
 
 Plain NumPy on SI floats (no scenario: :func:`acqsim.scenario.model.link_budget`
 and :func:`acqsim.scenario.model.design_transmit_power` turn a scenario into these
@@ -7,8 +7,7 @@ paper) lives here because both the closed-form model (:mod:`acqsim.theory`)
 and the simulator (:mod:`acqsim.engine`) need it; the engine must not import
 :mod:`acqsim.theory`.
 
-The skip radius and its probability bounds live in :mod:`acqsim.skip.radius`; they
-are re-exported here (``channel.skip_radius``).
+The skip radius and its probability bounds are in :mod:`acqsim.skip`.
 
 Notation: omega is the 1/e^2 divergence, sigma the per-axis jitter std,
 ``w2 = omega**2 + 4 sigma**2`` the effective beam width squared of eq. (5).
