@@ -246,3 +246,61 @@ def test_jitter_estimate_bounds_the_generator(overrides: tuple[str, ...]) -> Non
         tracemalloc.stop()
     est = checks.jitter_bytes(sc)
     assert peak < est < 200 * 1024**2, (peak, est)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        (),
+        ("scan.fou_mrad=0.3", "pointing.initial_error_std_mrad=0.25"),
+        ("mission.mode=dual-scan",),
+        ("scan.fou_mrad=3",),
+    ],
+)
+def test_work_estimate_bounds_the_measured_samples(overrides: tuple[str, ...]) -> None:
+    """The expected work is above the measured samples a trial, by less than 3x.
+
+    60 trials, seed 5; measured at the commit that added the estimate: estimate /
+    measured = 2.66, 2.66, 2.55 and 1.63 for these four set-ups (the last field stops at
+    the acquisition, and the pi R^2 / (d v) term counts the whole disc of the skip radius).
+    """
+    from acqsim.runner.run import run
+
+    sc = scen(*overrides)
+    cfg = EngineConfig.from_scenario(sc, sampling="windowed")
+    w = checks.work_estimate(sc, "windowed", skip_radius=cfg.skip.radius)
+    measured = run(sc, trials=60, seed=5)
+    samples = float(measured.trials["samples"].mean())
+    assert samples <= w.samples_per_trial <= 3.0 * samples
+    assert w.fields == pytest.approx(float(measured.trials["fields"].mean()), rel=0.25)
+
+
+def test_full_sampling_estimate_is_every_sample() -> None:
+    sc = scen("scan.fou_mrad=0.1", "pointing.initial_error_std_mrad=0.08")
+    w = checks.work_estimate(sc, "full")
+    assert w.samples_per_field == pytest.approx(w.field_s * sc.sample_rate_Hz, rel=1e-12)
+
+
+def test_work_beyond_reach_is_refused_unless_forced() -> None:
+    year_long = scen("scan.fou_mrad=60", "scan.speed_urad_per_s=1")
+    with pytest.raises(InputError, match=r"a field lasts .* days \(more than a year\).*--force"):
+        checks.scenario_warnings(year_long, "windowed")
+    checks.scenario_warnings(year_long, "windowed", force=True)  # forced: no refusal
+    # every sample of a 10 mrad field: about 1e10 samples a field
+    big = scen("scan.fou_mrad=10")
+    with pytest.raises(
+        InputError, match=r"expected work .* detector samples a trial.*exceeds 1e\+10"
+    ):
+        checks.scenario_warnings(big, "full")
+    assert checks.work_estimate(big, "windowed").samples_per_trial < 1e7  # windowed: fine
+    checks.scenario_warnings(big, "windowed")
+    checks.scenario_warnings(scen(), None)  # the closed form alone is never refused
+
+
+def test_cli_refuses_work_beyond_reach_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    from acqsim.cli import main
+
+    args = ["run", str(MEDIUM), "--set", "scan.fou_mrad=60", "--set", "scan.speed_urad_per_s=1"]
+    assert main([*args, "--trials", "2", "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "more than a year" in err and "--force" in err

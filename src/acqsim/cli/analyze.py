@@ -237,7 +237,7 @@ def _interval(r: Any, mean: str, lo: str, hi: str) -> str:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``acqsim sweep``: run every grid point, then print the sweep's analysis."""
     from acqsim.analysis import compare, sweeps
-    from acqsim.runner.checks import check_engine_inputs
+    from acqsim.runner.checks import check_engine_inputs, check_work
     from acqsim.runner.manifest import manifest_path
 
     params = args.param or []
@@ -255,6 +255,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         points = sweeps.sweep_points(base, grid)  # validate every point before running
     for p in points:
         check_engine_inputs(p.scenario)  # a bad PSD file or jitter band: one line, exit 2
+        check_work(p.scenario, "windowed", force=args.force)  # a point beyond reach
     out_dir = Path(args.out)
     held = manifest_path(out_dir)
     if held is not None:

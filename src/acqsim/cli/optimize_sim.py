@@ -93,10 +93,11 @@ def cmd_simulate(args: argparse.Namespace, analytic_units: Callable[[Any], Any])
     from acqsim.analysis.design.figure import optimize_figure
     from acqsim.analysis.design.optimize import DesignSettings, optimize_simulated
     from acqsim.analysis.design.space import DEFAULT_PARAMS
-    from acqsim.runner.checks import check_engine_inputs
+    from acqsim.runner.checks import check_engine_inputs, check_work
 
     scenario = scenario_of(args)
     check_engine_inputs(scenario)
+    check_work(scenario, "windowed", force=args.force)
     params = DEFAULT_PARAMS
     if args.params is not None:
         params = tuple(k.strip() for k in args.params.split(",") if k.strip())

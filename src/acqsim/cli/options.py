@@ -106,7 +106,8 @@ def add_run_options(
     workers: str = WORKERS_HELP,
     quiet: str = "no progress bar",
 ) -> None:
-    """Add the options every simulating command shares: ``--seed``, ``--workers``, ``--dask``, ``--quiet``.
+    """Add the options every simulating command shares: ``--seed``, ``--workers``, ``--dask``,
+    ``--quiet``, ``--force``.
 
     Parameters
     ----------
@@ -129,6 +130,12 @@ def add_run_options(
             "ignored and --out must be a directory the Dask workers share)",
         )
     p.add_argument("--quiet", action="store_true", help=quiet)
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="run even when the expected work of a trial is beyond reach (a field longer than "
+        "a year, or more than 1e10 detector samples a trial)",
+    )
 
 
 def workers_of(args: argparse.Namespace) -> int:

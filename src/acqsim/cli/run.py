@@ -177,7 +177,7 @@ def simulate(
     out = Path(args.out) if args.out else default_out(scenario, seed, trials, args.sampling)
     check_engine_inputs(scenario)
     workers = 1 if args.dask else workers_of(args)
-    print_warnings(scenario_warnings(scenario, args.sampling, workers=workers))
+    print_warnings(scenario_warnings(scenario, args.sampling, workers=workers, force=args.force))
     options = RunOptions(
         workers=args.workers,
         sampling=args.sampling,

@@ -42,6 +42,7 @@ import csv
 import itertools
 import math
 import os
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from acqsim.errors import InputError
@@ -59,15 +60,20 @@ __all__ = [
     "COHERENCE_WINDOWS",
     "FULL_WARN_SAMPLES",
     "HARD_LIMIT_BYTES",
+    "MAX_FIELD_S",
+    "MAX_TRIAL_SAMPLES",
     "POWER_SANITY_W",
     "TABLE2_CONSISTENCY",
     "WARN_BYTES",
+    "WorkEstimate",
     "check_engine_inputs",
+    "check_work",
     "expected_consistency",
     "jitter_bytes",
     "peak_bytes",
     "physical_memory_bytes",
     "scenario_warnings",
+    "work_estimate",
 ]
 
 # Table 2 of the seed paper: epsilon -> simulation consistency (%).
@@ -84,6 +90,11 @@ POWER_SANITY_W = 10.0
 WARN_BYTES = 2 * 1024**3
 HARD_LIMIT_BYTES = 16 * 1024**3
 FULL_WARN_SAMPLES = 2_000_000_000
+#: Expected detector samples a trial beyond which a run is refused (about 10 min of one core
+#: at 60 ns a sample), unless forced.
+MAX_TRIAL_SAMPLES = 1e10
+#: A field longer than this (s, a year) is refused unless forced.
+MAX_FIELD_S = 365.25 * 86_400.0
 # Measured with tracemalloc (one trial, window 1e4 to 1e6 samples): about
 # 80-110 bytes a sample of a piece; these round it up.
 BYTES_PER_SAMPLE = 88
@@ -292,12 +303,98 @@ def _memory_findings(scenario: Scenario, workers: int) -> str | None:
     return None
 
 
-def _full_sampling_warning(scenario: Scenario) -> str | None:
+@dataclass(frozen=True)
+class WorkEstimate:
+    """The expected work of a trial (see the module notes).
+
+    Attributes
+    ----------
+    field_s : float
+        Duration of a field (s): the exact spiral arc over the speed.
+    fields : float
+        Expected fields a trial (1 / P_S of the sharp threshold; dual-scan:
+        1 / (1 - (1 - P_S)^2)), at most the engine's field cap.
+    samples_per_field : float
+        Detector samples evaluated in a field, all links together.
+    samples_per_trial : float
+        ``fields * samples_per_field``: an upper estimate (the last field stops at the
+        acquisition; measured 1.6-2.7x above the mean samples of Table-1 trials).
+    """
+
+    field_s: float
+    fields: float
+    samples_per_field: float
+    samples_per_trial: float
+
+
+def work_estimate(
+    scenario: Scenario, sampling: str = "windowed", skip_radius: float | None = None
+) -> WorkEstimate:
+    """The expected detector samples of a trial of ``scenario`` (see the module notes).
+
+    ``skip_radius`` (rad) is the engine's for ``windowed`` sampling; default: computed
+    (:class:`acqsim.engine.config.EngineConfig`, a few tenths of a second) only when the
+    full-sampling bound is above :data:`MAX_TRIAL_SAMPLES`, else the full bound is returned.
+    """
+    from acqsim.engine.config import EngineConfig
+    from acqsim.theory import predict
+
     try:
-        duration = spiral.field_duration(scenario.fou, scenario.pitch, scenario.speed)
+        field_s = spiral.field_duration(scenario.fou, scenario.pitch, scenario.speed)
     except (ArithmeticError, ValueError):
-        duration = math.inf
-    samples = duration * scenario.sample_rate_Hz
+        field_s = math.inf
+    links = 2 if scenario.mode == "dual-scan" else 1
+    try:
+        p = float(predict(scenario)["P_S"])
+    except (ArithmeticError, ValueError):
+        p = math.nan
+    p_field = 1.0 - (1.0 - p) ** 2 if links == 2 else p
+    cap = float(EngineConfig.max_fields)
+    fields = min(1.0 / p_field, cap) if p_field > 0.0 else cap
+    fs = scenario.sample_rate_Hz
+    full = links * field_s * fs
+    per_field = full
+    needed = skip_radius is not None or fields * full > MAX_TRIAL_SAMPLES
+    if sampling == "windowed" and math.isfinite(full) and needed:
+        if skip_radius is None:
+            skip_radius = EngineConfig.from_scenario(scenario, sampling="windowed").skip.radius
+        r, d, v = skip_radius, scenario.pitch, scenario.speed
+        stretches = 2.0 * r / d + 1.0
+        near = math.pi * r * r / (d * v) + stretches * scenario.snr_window_s
+        per_field = min(full, links * fs * near)
+    return WorkEstimate(field_s, fields, per_field, fields * per_field)
+
+
+def check_work(scenario: Scenario, sampling: str, force: bool = False) -> None:
+    """Refuse (:class:`InputError`, one line) a trial beyond reach, unless ``force``.
+
+    Beyond reach: a field longer than :data:`MAX_FIELD_S`, or more than
+    :data:`MAX_TRIAL_SAMPLES` expected detector samples a trial (:func:`work_estimate`).
+    """
+    if force:
+        return
+    w = work_estimate(scenario, sampling)
+    keys = (
+        "lower scan.fou_mrad, raise scan.speed_urad_per_s or scan.spiral_pitch_urad, "
+        "lower detector.sample_rate_kHz"
+    )
+    if w.field_s > MAX_FIELD_S:
+        raise InputError(
+            f"{scenario.source}: a field lasts {w.field_s / 86_400:.3g} days (more than a year); "
+            f"refusing to run ({keys}; or --force)"
+        )
+    if w.samples_per_trial > MAX_TRIAL_SAMPLES:
+        minutes = w.samples_per_trial * NS_PER_SAMPLE * 1e-9 / 60.0
+        raise InputError(
+            f"{scenario.source}: expected work {w.samples_per_trial:.3g} detector samples a trial "
+            f"({w.fields:.3g} fields of {w.samples_per_field:.3g} samples, {sampling} sampling; "
+            f"about {minutes:.3g} min a trial) exceeds {MAX_TRIAL_SAMPLES:.0e}; refusing to run "
+            f"({keys}; or --force)"
+        )
+
+
+def _full_sampling_warning(scenario: Scenario) -> str | None:
+    samples = work_estimate(scenario, "full").samples_per_field  # every link's samples
     if not samples > FULL_WARN_SAMPLES:
         return None
     seconds = samples * NS_PER_SAMPLE * 1e-9
@@ -308,7 +405,9 @@ def _full_sampling_warning(scenario: Scenario) -> str | None:
     )
 
 
-def scenario_warnings(scenario: Scenario, sampling: str | None, workers: int = 1) -> list[str]:
+def scenario_warnings(
+    scenario: Scenario, sampling: str | None, workers: int = 1, force: bool = False
+) -> list[str]:
     """One-line findings on a legal but questionable scenario (without the ``warning:`` prefix).
 
     ``sampling`` is ``windowed`` or ``full`` for a simulation, None for the
@@ -318,7 +417,8 @@ def scenario_warnings(scenario: Scenario, sampling: str | None, workers: int = 1
     ------
     InputError
         If the run's estimated memory exceeds the physical memory (or the
-        hard limit where that is unknown).
+        hard limit where that is unknown), or, unless ``force``, its expected
+        work a trial or its field duration is beyond reach (:func:`work_estimate`).
     """
     found = [
         _epsilon_warning(scenario),
@@ -328,6 +428,7 @@ def scenario_warnings(scenario: Scenario, sampling: str | None, workers: int = 1
     ]
     if sampling is not None:
         found.append(_memory_findings(scenario, workers))
+        check_work(scenario, sampling, force)
         if sampling == "full":
             found.append(_full_sampling_warning(scenario))
     return [w for w in found if w is not None]
