@@ -492,9 +492,8 @@ def cost_growth(base: Scenario, trials: int) -> dict[str, Any]:
 
 _RUN_TRIALS = """
 import json, sys, time
-import acqsim
-from acqsim.scenario.model import load_scenario
-sc = load_scenario(sys.argv[1], {"mission.mode": sys.argv[2]})
+import acqsim  # only the top-level names: this runs against older commits too
+sc = acqsim.load_scenario(sys.argv[1], {"mission.mode": sys.argv[2]})
 n, seed = int(sys.argv[3]), int(sys.argv[4])
 acqsim.run(sc, trials=2, seed=seed, out=None, quiet=True, workers=1)  # warm caches
 t = time.perf_counter()
@@ -622,19 +621,41 @@ def whole_process(trials: int, mode: str) -> dict[str, Any]:
 
 
 def startup() -> dict[str, Any]:
-    """Fresh-interpreter cost of importing the runner (and loading the kernel)."""
+    """Fresh-process wall times (best of 3): Python, importing the runner, and the commands a
+    user meets first (``acqsim --help``, ``acqsim predict``, ``acqsim run`` of 200 trials on
+    2 workers), each a whole process."""
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    py = [sys.executable]
+    cli = [sys.executable, "-m", "acqsim"]
     out = {}
-    for label, code in (
-        ("python", "pass"),
-        ("import_acqsim_runner", "import acqsim.runner.run"),
-    ):
-        best = math.inf
-        for _ in range(3):
-            t = time.perf_counter()
-            subprocess.run([sys.executable, "-c", code], check=True, env=env)
-            best = min(best, time.perf_counter() - t)
-        out[label + "_s"] = best
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, cmd in (
+            ("python", [*py, "-c", "pass"]),
+            ("import_acqsim_runner", [*py, "-c", "import acqsim.runner.run"]),
+            ("acqsim_help", [*cli, "--help"]),
+            ("acqsim_predict", [*cli, "predict", str(TABLE1)]),
+            (
+                "acqsim_run_200_workers_2",
+                [
+                    *cli,
+                    "run",
+                    str(TABLE1),
+                    "--workers",
+                    "2",
+                    "--quiet",
+                    "--out",
+                    f"{tmp}/run",
+                    "--overwrite",
+                ],
+            ),
+        ):
+            best = math.inf
+            for k in range(3):  # a fresh run directory each time (no resume)
+                argv = [a.replace("{k}", str(k)) for a in cmd]
+                t = time.perf_counter()
+                subprocess.run(argv, check=True, env=env, capture_output=True)
+                best = min(best, time.perf_counter() - t)
+            out[label + "_s"] = best
     return out
 
 

@@ -394,3 +394,35 @@ def test_low_frequency_jitter_configures_with_the_multirate_generator() -> None:
     assert math.isfinite(cfg.skip.radius) and cfg.skip.radius > 0.0
     assert "class" not in cfg.skip.method
     assert simulate_trial(cfg, 0).acquired
+
+
+def test_fast_fine_scan_windowed_equals_full_regression() -> None:
+    """Found by the engine fuzzing: at 4 urad a sample on an 8 urad pitch the 50-sample
+    spiral nodes put the beam tens of urad off the spiral; both samplings then evaluated
+    wrong positions and windowed (exact passes) disagreed with full. Nodes now follow the
+    scan (scan.spiral.node_samples): windowed = full, trial by trial."""
+    from acqsim.runner.run import run
+
+    sc = load_scenario(
+        MEDIUM,
+        {
+            "detector.snr_threshold_dB": 3.0,
+            "detector.snr_window_s": 0.001,
+            "detector.sample_rate_kHz": 2.0,
+            "detector.field_detection_probability": 1.0,
+            "turbulence.rytov_variance": 0.0,
+            "turbulence.scale": 1.0,
+            "vibration.std_urad": 0.0,
+            "pointing.initial_error_std_mrad": 0.021484,
+            "pointing.redraw_each_field": False,
+            "scan.divergence_urad": 8.0,
+            "scan.spiral_pitch_urad": 8.0,
+            "scan.coverage_factor": 1.0,
+            "scan.fou_mrad": 0.021484,
+            "scan.speed_urad_per_s": 8000.0,
+        },
+    )
+    cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
+    a = run(sc, trials=6, seed=7, sampling="windowed").trials[cols]
+    b = run(sc, trials=6, seed=7, sampling="full").trials[cols]
+    assert a.equals(b), (a, b)

@@ -479,3 +479,22 @@ def test_sample_positions_bitwise_slices() -> None:
         a, b = sorted(rng.integers(0, 300_000, size=2))
         x, y = spiral.sample_positions(int(a), int(b), fs, d, v)
         assert np.array_equal(x, fx[a:b]) and np.array_equal(y, fy[a:b])
+
+
+@pytest.mark.parametrize("pitch", [8e-6, 30e-6, 60e-6])
+@pytest.mark.parametrize("speed", [3e-6, 10e-6, 23e-6, 47e-6, 400e-6, 8000e-6])
+def test_node_spacing_keeps_positions_within_1e_12_rad(pitch: float, speed: float) -> None:
+    """sample_positions at the engine's node spacing (spiral.node_samples) against the exact
+    positions over the first ten turns (largest curvature): within 1e-12 rad."""
+    fs = 10_000.0
+    g = spiral.node_samples(fs, pitch, speed)
+    assert g in spiral.NODE_CHOICES and spiral.NODE_SAMPLES % g == 0
+    n = int(min(2e6, spiral.field_duration(10 * pitch, pitch, speed) * fs))
+    x, y = spiral.sample_positions(0, n, fs, pitch, speed, g)
+    xe, ye = spiral.position(np.arange(n) / fs, pitch, speed)
+    assert float(np.max(np.hypot(x - xe, y - ye))) <= 1e-12
+
+
+def test_node_spacing_of_table_1_is_unchanged() -> None:
+    assert spiral.node_samples(10_000.0, 30e-6, 10e-6) == spiral.NODE_SAMPLES == 50
+    assert spiral.node_samples(2_000.0, 8e-6, 8000e-6) == 1  # 4 urad a sample: every sample a node

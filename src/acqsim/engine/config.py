@@ -49,6 +49,7 @@ class EngineConfig:
     skip: SkipRadius
     field_duration_s: float
     field_samples: int
+    node_samples: int  # detector samples per spiral interpolation node (scan.spiral.node_samples)
     peak_gain: float  # h_t(0) of eq. (4)
     snr_per_gain: float  # SNR per unit of h_t h_c, eqs. (2-3)
     force_rho: float | None = None
@@ -128,6 +129,7 @@ class EngineConfig:
             skip=skip,
             field_duration_s=t_field,
             field_samples=int(math.floor(t_field * fs)) + 1,
+            node_samples=spiral.node_samples(fs, scenario.pitch, scenario.speed),
             peak_gain=peak_gain,
             snr_per_gain=snr_per_gain,
             force_rho=None if force_receiver is None else float(force_receiver[0]),

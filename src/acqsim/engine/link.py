@@ -179,7 +179,7 @@ class LinkField:
         per_gain = cfg.snr_per_gain
         a = first
         chunk = kernel.CHUNK
-        node = spiral.NODE_SAMPLES
+        node = cfg.node_samples
         basis = spiral.hermite_basis(node)
         vib = cfg.vibration
         buf = np.empty(min(chunk, e1 + 1 - first))
@@ -242,7 +242,9 @@ class LinkField:
         s0 = e0 - n + 1  # first sample of the first window (may be < 0: before the field)
         first = max(s0, 0)
         count = e1 + 1 - first
-        x, y = spiral.sample_positions(first, e1 + 1, sc.sample_rate_Hz, sc.pitch, sc.speed)
+        x, y = spiral.sample_positions(
+            first, e1 + 1, sc.sample_rate_Hz, sc.pitch, sc.speed, cfg.node_samples
+        )
         jx, jy = cfg.vibration.window(self.sx, self.sy, first, e1 + 1)
         # phi^2 = |nominal + jitter - receiver|^2, in place in x
         x += jx

@@ -221,8 +221,10 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
             )
         if winner is not None:
             rec.emit(winner.detector_terminal, "acquired", t_end, link=int(winner.link))
-        hopeless = not cfg.scenario.redraw_each_field and all(not lf.pieces for lf in links)
-        # a persistent pointing error outside every stretch is never found
+        # A persistent pointing error with no pass within the skip radius is never found
+        # (the skip bound: no field can reach Q-bar there): the trial ends unacquired after
+        # this field, in both samplings (full sampling evaluates the field all the same).
+        hopeless = not cfg.scenario.redraw_each_field and all(not lf.passes for lf in links)
         if winner is not None or hopeless or fld + 1 >= cfg.max_fields:
             energies = rec.terminal_energies()
             return TrialResult(

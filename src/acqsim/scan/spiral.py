@@ -35,6 +35,8 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "NODE_CHOICES",
+    "NODE_PATH_PITCHES",
     "NODE_SAMPLES",
     "FloatArray",
     "arc_length",
@@ -46,6 +48,7 @@ __all__ = [
     "field_duration_approx",
     "field_duration_relative_error",
     "hermite_basis",
+    "node_samples",
     "position",
     "position_nodes",
     "sample_positions",
@@ -355,7 +358,33 @@ def field_duration_relative_error(fou: float, pitch: float, speed: float) -> flo
 # detector-rate trajectory
 # --------------------------------------------------------------------------- #
 NODE_SAMPLES = 50
-"""Detector samples per interpolation node of :func:`sample_positions`."""
+"""Detector samples per interpolation node of :func:`sample_positions` (the most; see
+:func:`node_samples`)."""
+
+#: Node spacings :func:`node_samples` chooses from: divisors of :data:`NODE_SAMPLES`, so
+#: that every spacing divides the compiled kernel's chunk.
+NODE_CHOICES = (50, 25, 10, 5, 2, 1)
+#: Largest path between nodes, in pitches: the Hermite error grows as the fourth power
+#: of the path between nodes and is at most 1.1e-13 rad (d <= 60 urad, the first ten
+#: turns, where the curvature is largest) at d/256 (``tests/test_geometry.py``).
+NODE_PATH_PITCHES = 1.0 / 256.0
+
+
+def node_samples(sample_rate: float, pitch: float, speed: float) -> int:
+    """Detector samples per interpolation node for a scan: the largest of
+    :data:`NODE_CHOICES` whose path between nodes, ``g v / f_s``, is at most
+    :data:`NODE_PATH_PITCHES` of the pitch (1 when even one sample is farther).
+
+    Table 1 (d = 30 urad, v = 10 urad/s, f_s = 10 kHz): 50. A fast scan of a fine
+    pitch -- v / f_s a sizeable part of d -- gets exact nodes at every sample.
+    """
+    step = speed / sample_rate
+    for g in NODE_CHOICES:
+        if g * step <= NODE_PATH_PITCHES * pitch:
+            return g
+    return 1
+
+
 _NODE_BATCH = 64
 
 

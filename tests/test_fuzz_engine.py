@@ -1,0 +1,207 @@
+"""Fuzzing the engine: valid scenarios drawn across the schema's ranges run cleanly.
+
+Hypothesis draws *valid* scenarios -- both modes, both averaging modes, jitter from zero
+to large over bands from 0.1 Hz to 1 kHz (and the shipped PSD preset), scintillation
+from none to strong, isotropic, anisotropic and biased pointing, kept or redrawn errors,
+tau up to 1, epsilon = v T_stat / (tau d) from 0.01 to 50, resets with and without
+duration, a fixed transmit power from a fifth to five times eq. (7) -- sized so that a
+trial stays small (the expected detector samples of :func:`acqsim.runner.checks.work_estimate`
+below a few million), and runs each through :func:`acqsim.runner.run.run`:
+
+* no exception; no NaN or infinity in any numeric column of the trials, no infinity in
+  the events and no NaN in their required columns;
+* energies and times >= 0, cumulative energy non-decreasing in time along each trial's
+  events, and the largest equal to the trial's total;
+* ``windowed`` = ``full`` trial by trial where full sampling is affordable;
+* the process's resident memory grows by at most 500 MB over the whole fuzz run.
+
+Profiles: the default run draws 100 scenarios with a fixed database-free seed
+(``derandomize``), in about two minutes; ``python -m pytest -m fuzz tests/test_fuzz_engine.py``
+draws 1000 at random (the nightly size; add ``--hypothesis-seed=N`` to repeat one).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from acqsim.io.eventlog import read_events
+from acqsim.io.events import COLUMNS, REQUIRED
+from acqsim.runner.checks import work_estimate
+from acqsim.runner.run import run
+from acqsim.scenario.model import Scenario, design_transmit_power, scenario_from_dict
+from paths import MEDIUM
+
+RAW: dict[str, Any] = tomllib.loads(MEDIUM.read_text(encoding="utf-8"))
+MAX_TRIAL_SAMPLES = 3e6  # keeps a drawn trial to a fraction of a second
+MAX_FULL_SAMPLES = 1.5e6  # below this, full sampling is run too and compared
+RSS_GROWTH_LIMIT = 500 * 1024**2
+
+
+def _rss(field: str) -> int:
+    """VmRSS or VmHWM of this process (bytes) from /proc, 0 where unavailable."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith(field + ":"):
+                return int(line.split()[1]) * 1024
+    except OSError:  # pragma: no cover - non-Linux
+        pass
+    return 0
+
+
+def _num(lo: float, hi: float) -> st.SearchStrategy[float]:
+    """Floats in [lo, hi] rounded to 6 decimals (no subnormal or 1e-200 draws)."""
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False).map(lambda x: round(x, 6))
+
+
+@st.composite
+def scenarios(draw: st.DrawFn, low_bands: bool) -> Scenario:
+    raw = {s: dict(v) for s, v in RAW.items()}
+    raw["mission"]["mode"] = draw(st.sampled_from(["scan-stare", "dual-scan"]))
+    det = raw["detector"]
+    det["snr_averaging"] = draw(st.sampled_from(["sliding", "block"]))
+    det["sample_rate_kHz"] = draw(st.sampled_from([2.0, 5.0, 10.0, 20.0]))
+    det["snr_window_s"] = draw(st.sampled_from([0.001, 0.01, 0.1, 0.5, 1.0]))
+    det["field_detection_probability"] = draw(_num(0.3, 1.0))
+    det["snr_threshold_dB"] = draw(_num(3.0, 16.0))
+    # pointing: isotropic, anisotropic, biased; kept or redrawn
+    pt: dict[str, Any] = {"redraw_each_field": draw(st.booleans())}
+    kappa = draw(_num(0.02, 0.15))  # mrad
+    shape = draw(st.sampled_from(["iso", "aniso", "bias"]))
+    if shape == "iso":
+        pt["initial_error_std_mrad"] = kappa
+    else:
+        ratio = draw(_num(0.25, 4.0))
+        pt["initial_error_std_x_mrad"] = kappa
+        pt["initial_error_std_y_mrad"] = kappa * ratio
+        if shape == "bias":
+            pt["bias_x_mrad"] = draw(_num(-1.0, 1.0)) * kappa
+            pt["bias_y_mrad"] = draw(_num(-1.0, 1.0)) * kappa
+    raw["pointing"] = pt
+    # scan: the FOU a few sigma, tau up to 1, epsilon from 0.01 to 50
+    sc = raw["scan"]
+    sc["divergence_urad"] = draw(_num(8.0, 60.0))
+    pitch = draw(_num(8.0, 60.0))
+    sc["spiral_pitch_urad"] = pitch
+    tau = draw(_num(0.1, 1.0))
+    sc["coverage_factor"] = tau
+    sc["fou_mrad"] = draw(_num(0.8, 3.0)) * kappa
+    eps = math.exp(draw(st.floats(math.log(0.01), math.log(50.0))))
+    sc["speed_urad_per_s"] = eps * tau * pitch / det["snr_window_s"]
+    # jitter: none to large, flat bands or the shipped preset
+    vib: dict[str, Any] = {"std_urad": draw(st.sampled_from([0.0, 1.0, 5.0, 15.0, 40.0]))}
+    bands = [0.1, 1.0, 10.0, 100.0] if low_bands else [1.0, 10.0, 100.0]
+    top = det["sample_rate_kHz"] * 1000.0 / 8.0
+    vib["bandwidth_Hz"] = min(draw(st.sampled_from([*bands, 1000.0])), top)
+    if low_bands and draw(st.integers(0, 9)) == 0:
+        vib["preset"] = "lowfreq-gauss-markov-1Hz"
+        vib["bandwidth_Hz"] = min(100.0, top)
+    raw["vibration"] = vib
+    # turbulence: none to strong
+    raw["turbulence"] = {
+        "scale": draw(_num(0.2, 1.0)),
+        "rytov_variance": draw(st.sampled_from([0.0, 0.05, 0.3, 1.0, 3.0])),
+        "coherence_time_ms": draw(st.sampled_from([0.5, 5.0, 50.0])),
+    }
+    raw["reset"] = {
+        "energy_J": draw(_num(0.0, 20.0)),
+        "duration_s": draw(st.sampled_from([0.0, 0.5, 30.0])),
+    }
+    scenario = scenario_from_dict(raw, source="<fuzz>")
+    if draw(st.booleans()):  # a fixed transmit power around eq. (7)
+        raw["scan"]["transmit_power_W"] = design_transmit_power(scenario) * draw(_num(0.2, 5.0))
+        scenario = scenario_from_dict(raw, source="<fuzz>")
+    return scenario
+
+
+def _finite_columns(df: Any, what: str, nullable: frozenset[str] = frozenset()) -> None:
+    """No infinity anywhere; no NaN either but in ``nullable`` columns (an event's own
+    facts are null on the events they do not belong to)."""
+    num = df.select_dtypes(include=[np.number])
+    for c in num.columns:
+        x = num[c].to_numpy(dtype=float)
+        assert not np.any(np.isinf(x)), f"infinite values in {what}.{c}"
+        if c not in nullable:
+            assert not np.any(np.isnan(x)), f"NaN in {what}.{c}"
+
+
+def _check(scenario: Scenario, tmp: Path) -> None:
+    w = work_estimate(scenario, "windowed")
+    assume(w.samples_per_trial < MAX_TRIAL_SAMPLES)
+    out = tmp / f"run-{abs(hash(scenario.to_toml())) % 10**12}"
+    res = run(scenario, trials=2, seed=7, out=out, overwrite=True)
+    tr = res.trials
+    _finite_columns(tr, "trials")
+    assert (tr["energy_J"] >= 0).all() and (tr["time_s"] >= 0).all()
+    ev = read_events(sorted(out.glob("*.parquet")))
+    _finite_columns(ev, "events", frozenset(COLUMNS) - REQUIRED)
+    assert (ev["t_s"] >= 0).all() and (ev["energy_J"] >= 0).all()
+    for trial, rows in ev.groupby("trial", sort=True):
+        # cumulative energy in time order (a pass is logged after its field's end)
+        energy = rows.sort_values("t_s", kind="stable")["energy_J"].to_numpy()
+        assert np.all(np.diff(energy) >= -1e-9 * max(1.0, energy[-1])), trial
+        total = float(tr.loc[tr["trial"] == trial, "energy_J"].iloc[0])
+        assert energy.max() == pytest.approx(total, rel=1e-12, abs=1e-15)
+    full = work_estimate(scenario, "full")
+    if full.samples_per_trial < MAX_FULL_SAMPLES:
+        ref = run(scenario, trials=2, seed=7, sampling="full")
+        cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
+        assert ref.trials[cols].equals(tr[cols]), (tr[cols], ref.trials[cols])
+
+
+CI = settings(
+    max_examples=100,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+NIGHTLY = settings(
+    max_examples=1000,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def rss_start() -> int:
+    """This process's resident memory before the module's runs, its peak reset to it."""
+    try:  # Linux >= 4.0: "5" resets VmHWM to the current RSS
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:  # pragma: no cover
+        pass
+    return _rss("VmRSS")
+
+
+@CI
+@given(scenario=scenarios(low_bands=False))
+def test_valid_scenarios_run_cleanly(
+    scenario: Scenario, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    _check(scenario, tmp_path_factory.mktemp("fuzz"))
+
+
+@pytest.mark.fuzz
+@NIGHTLY
+@given(scenario=scenarios(low_bands=True))
+def test_valid_scenarios_run_cleanly_nightly(
+    scenario: Scenario, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    _check(scenario, tmp_path_factory.mktemp("fuzz"))
+
+
+def test_memory_growth_of_the_fuzz_runs(rss_start: int) -> None:
+    """After the fuzz runs above (same module, same process): the peak resident memory is at
+    most 500 MB above the memory at the module's start."""
+    hwm = _rss("VmHWM")
+    if not (hwm and rss_start):
+        pytest.skip("no /proc/self/status")
+    assert hwm - rss_start <= RSS_GROWTH_LIMIT
