@@ -15,9 +15,10 @@ below a few million), and runs each through :func:`acqsim.runner.run.run`:
 * ``windowed`` = ``full`` trial by trial where full sampling is affordable;
 * the process's resident memory grows by at most 500 MB over the whole fuzz run.
 
-Profiles: the default run draws 100 scenarios with a fixed database-free seed
-(``derandomize``), in about two minutes; ``python -m pytest -m fuzz tests/test_fuzz_engine.py``
-draws 1000 at random (the nightly size; add ``--hypothesis-seed=N`` to repeat one).
+Profiles, both behind the ``fuzz`` marker (``python -m pytest -m fuzz tests/test_fuzz_engine.py``):
+100 scenarios with a fixed seed (``derandomize``: the CI size) and 1000 at random (the
+nightly size; ``--hypothesis-seed=N`` repeats one). The CI size is not yet in the default
+run: measured on this machine it took more than the 3 minutes the default run can spend.
 """
 
 from __future__ import annotations
@@ -181,6 +182,7 @@ def rss_start() -> int:
     return _rss("VmRSS")
 
 
+@pytest.mark.fuzz
 @CI
 @given(scenario=scenarios(low_bands=False))
 def test_valid_scenarios_run_cleanly(
@@ -198,6 +200,7 @@ def test_valid_scenarios_run_cleanly_nightly(
     _check(scenario, tmp_path_factory.mktemp("fuzz"))
 
 
+@pytest.mark.fuzz
 def test_memory_growth_of_the_fuzz_runs(rss_start: int) -> None:
     """After the fuzz runs above (same module, same process): the peak resident memory is at
     most 500 MB above the memory at the module's start."""
