@@ -164,12 +164,7 @@ CI = settings(
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
-NIGHTLY = settings(
-    max_examples=1000,
-    deadline=None,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
-)
+NIGHTLY = settings(CI, max_examples=1000, derandomize=False)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -182,22 +177,18 @@ def rss_start() -> int:
     return _rss("VmRSS")
 
 
-@pytest.mark.fuzz
-@CI
-@given(scenario=scenarios(low_bands=False))
-def test_valid_scenarios_run_cleanly(
-    scenario: Scenario, tmp_path_factory: pytest.TempPathFactory
-) -> None:
-    _check(scenario, tmp_path_factory.mktemp("fuzz"))
+def _fuzz(profile: settings, low_bands: bool):  # type: ignore[no-untyped-def]
+    @pytest.mark.fuzz
+    @profile
+    @given(scenario=scenarios(low_bands=low_bands))
+    def test(scenario: Scenario, tmp_path_factory: pytest.TempPathFactory) -> None:
+        _check(scenario, tmp_path_factory.mktemp("fuzz"))
+
+    return test
 
 
-@pytest.mark.fuzz
-@NIGHTLY
-@given(scenario=scenarios(low_bands=True))
-def test_valid_scenarios_run_cleanly_nightly(
-    scenario: Scenario, tmp_path_factory: pytest.TempPathFactory
-) -> None:
-    _check(scenario, tmp_path_factory.mktemp("fuzz"))
+test_valid_scenarios_run_cleanly = _fuzz(CI, low_bands=False)
+test_valid_scenarios_run_cleanly_nightly = _fuzz(NIGHTLY, low_bands=True)
 
 
 @pytest.mark.fuzz

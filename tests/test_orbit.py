@@ -191,40 +191,26 @@ def test_scan_offset_of_a_position_error() -> None:
     assert np.hypot(x, y)[k] > np.hypot(x, y)[0]
 
 
+def _sso(norad: int, mean_anomaly_deg: float) -> tuple[str, str]:
+    """A 514 km sun-synchronous-like circular orbit (TerraSAR-X-like), node at 0 deg."""
+    return make_tle(
+        norad=norad,
+        epoch=EPOCH,
+        inclination_deg=97.4,
+        raan_deg=0.0,
+        eccentricity=0.0,
+        arg_perigee_deg=0.0,
+        mean_anomaly_deg=mean_anomaly_deg,
+        mean_motion_rev_per_day=mean_motion_rev_per_day(514e3),
+    )
+
+
 def test_links_between_satellites_see_earth_blockage() -> None:
-    lt = make_tle(
-        norad=90002,
-        epoch=EPOCH,
-        inclination_deg=97.4,
-        raan_deg=0.0,
-        eccentricity=0.0,
-        arg_perigee_deg=0.0,
-        mean_anomaly_deg=0.0,
-        mean_motion_rev_per_day=mean_motion_rev_per_day(514e3),
-    )
-    lp = make_tle(
-        norad=90003,
-        epoch=EPOCH,
-        inclination_deg=97.4,
-        raan_deg=0.0,
-        eccentricity=0.0,
-        arg_perigee_deg=0.0,
-        mean_anomaly_deg=180.0,
-        mean_motion_rev_per_day=mean_motion_rev_per_day(514e3),
-    )
+    lt, lp = _sso(90002, 0.0), _sso(90003, 180.0)
     link = OrbitLink(lp, EPOCH, terminal=lt)
     # opposite sides of the Earth in the same plane: never visible
     assert link.windows(0.0, 3600.0, step_s=30.0) == []
-    near = make_tle(
-        norad=90004,
-        epoch=EPOCH,
-        inclination_deg=97.4,
-        raan_deg=0.0,
-        eccentricity=0.0,
-        arg_perigee_deg=0.0,
-        mean_anomaly_deg=10.0,
-        mean_motion_rev_per_day=mean_motion_rev_per_day(514e3),
-    )
+    near = _sso(90004, 10.0)
     g = OrbitLink(near, EPOCH, terminal=lt).geometry(np.linspace(0, 600, 11))
     assert np.all(g.visibility_deg > 0)
     # same orbit, 10 deg ahead: about 2 (R_E + h) sin 5 deg apart, little relative motion
