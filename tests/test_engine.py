@@ -423,6 +423,8 @@ def test_fast_fine_scan_windowed_equals_full_regression() -> None:
         },
     )
     cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
-    a = run(sc, trials=6, seed=7, sampling="windowed").trials[cols]
-    b = run(sc, trials=6, seed=7, sampling="full").trials[cols]
+    # trial 1 met the wrong positions; trials 2 and 3 the hopeless stop (no pass within R)
+    a = run(sc, trials=4, seed=7, sampling="windowed").trials[cols]
+    b = run(sc, trials=4, seed=7, sampling="full").trials[cols]
     assert a.equals(b), (a, b)
+    assert a["time_s"].iloc[1] == 0.003 and (a["winner"].iloc[2:] == 0).all()
