@@ -274,7 +274,6 @@ class OrbitLink:
         u = r / rng[:, None]
         rdot = np.einsum("nj,nj->n", v, u)
         v_perp = np.linalg.norm(v - rdot[:, None] * u, axis=1)
-        obs = self._observer.at(t)
         if self.site is not None:
             # geodetic up: the site's normal (ITRS), rotated to GCRS
             lat, lon = math.radians(self.site.lat_deg), math.radians(self.site.lon_deg)
@@ -285,8 +284,9 @@ class OrbitLink:
             up = np.einsum("nij,j->ni", rot, up_itrs)
             vis = np.degrees(np.arcsin(np.clip(np.einsum("nj,nj->n", u, up), -1.0, 1.0)))
         else:
-            up = _unit(obs.position.m.T)
-            vis = self._clearance_deg(obs.position.m.T, r)
+            r_obs = self._observer.at(t).position.m.T
+            up = _unit(r_obs)
+            vis = self._clearance_deg(r_obs, r)
         e_x = _unit(np.cross(up, u))
         e_y = np.cross(u, e_x)
         p = self.partner.at(t)

@@ -31,7 +31,9 @@ second moment uses the closed form of ``E[Y^2 ; a < Y < b]`` for a normal
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -140,10 +142,11 @@ def _phi(z: float) -> float:
     return math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
 
 
-def _slab(law: OffsetLaw, r: float, u: float, moment: bool) -> float:
-    """Integrand over u (x = r sin u) of P(rho <= r), or of E[rho^2; rho <= r]."""
-    from scipy import special  # SciPy on first use (start-up)
+def _slab(law: OffsetLaw, r: float, u: float, moment: bool, ndtr: Callable[[float], Any]) -> float:
+    """Integrand over u (x = r sin u) of P(rho <= r), or of E[rho^2; rho <= r].
 
+    ``ndtr`` is the standard normal CDF (``scipy.special.ndtr``, passed by :func:`_quad`).
+    """
     x = r * math.sin(u)
     h = r * math.cos(u)
     zx = (x - law.bias_x) / law.std_x
@@ -153,11 +156,7 @@ def _slab(law: OffsetLaw, r: float, u: float, moment: bool) -> float:
     a = (-h - law.bias_y) / law.std_y
     b = (h - law.bias_y) / law.std_y
     # Phi(b) - Phi(a) without cancellation in the upper tail
-    mass = (
-        float(special.ndtr(b) - special.ndtr(a))
-        if a < 0.0
-        else float(special.ndtr(-a) - special.ndtr(-b))
-    )
+    mass = float(ndtr(b) - ndtr(a)) if a < 0.0 else float(ndtr(-a) - ndtr(-b))
     if not moment:
         return dens * mass
     mu, s = law.bias_y, law.std_y
@@ -167,12 +166,12 @@ def _slab(law: OffsetLaw, r: float, u: float, moment: bool) -> float:
 
 
 def _quad(law: OffsetLaw, r: float, moment: bool, rtol: float) -> float:
-    from scipy import integrate  # SciPy on first use (start-up)
+    from scipy import integrate, special  # SciPy on first use (start-up)
 
     if r <= 0.0:
         return 0.0
     val, _ = integrate.quad(
-        lambda u: _slab(law, r, u, moment),
+        lambda u: _slab(law, r, u, moment, special.ndtr),
         -0.5 * math.pi,
         0.5 * math.pi,
         epsabs=0.0,

@@ -312,8 +312,8 @@ class WorkEstimate:
     field_s : float
         Duration of a field (s): the exact spiral arc over the speed.
     fields : float
-        Expected fields a trial (1 / P_S of the sharp threshold; dual-scan:
-        1 / (1 - (1 - P_S)^2)), at most the engine's field cap.
+        Expected fields a trial (1 / P_S of the sharp threshold; dual-scan: 1 / P~_S,
+        :func:`acqsim.theory.model_point`), at most the engine's field cap.
     samples_per_field : float
         Detector samples evaluated in a field, all links together.
     samples_per_trial : float
@@ -337,7 +337,7 @@ def work_estimate(
     full-sampling bound is above :data:`MAX_TRIAL_SAMPLES`, else the full bound is returned.
     """
     from acqsim.engine.config import EngineConfig
-    from acqsim.theory import predict
+    from acqsim.theory import model_point
 
     try:
         field_s = spiral.field_duration(scenario.fou, scenario.pitch, scenario.speed)
@@ -345,10 +345,10 @@ def work_estimate(
         field_s = math.inf
     links = 2 if scenario.mode == "dual-scan" else 1
     try:
-        p = float(predict(scenario)["P_S"])
+        pt = model_point(scenario)  # P_S of eq. (12); dual-scan: P~_S after eq. (30)
+        p_field = float(pt.dual_p_s if links == 2 else pt.p_s)
     except (ArithmeticError, ValueError):
-        p = math.nan
-    p_field = 1.0 - (1.0 - p) ** 2 if links == 2 else p
+        p_field = math.nan
     cap = float(EngineConfig.max_fields)
     fields = min(1.0 / p_field, cap) if p_field > 0.0 else cap
     fs = scenario.sample_rate_Hz

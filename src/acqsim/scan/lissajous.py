@@ -96,14 +96,19 @@ class Lissajous:
             self.amp_y * wy * math.cos(wy * t + self.phase),
         )
 
+    def _xy(self, t: float) -> tuple[float, float]:
+        """:meth:`position` at one time (scalar math: the pass finder's inner loop)."""
+        return (
+            self.amp_x * math.sin(_TWO_PI * self.freq_x * t),
+            self.amp_y * math.sin(_TWO_PI * self.freq_y * t + self.phase),
+        )
+
     def _dist(self, t: float, x_r: float, y_r: float) -> float:
-        x = self.amp_x * math.sin(_TWO_PI * self.freq_x * t)
-        y = self.amp_y * math.sin(_TWO_PI * self.freq_y * t + self.phase)
+        x, y = self._xy(t)
         return math.hypot(x - x_r, y - y_r)
 
     def _fprime(self, t: float, x_r: float, y_r: float) -> float:
-        x = self.amp_x * math.sin(_TWO_PI * self.freq_x * t)
-        y = self.amp_y * math.sin(_TWO_PI * self.freq_y * t + self.phase)
+        x, y = self._xy(t)
         vx, vy = self.velocity(t)
         return 2.0 * ((x - x_r) * vx + (y - y_r) * vy)
 

@@ -52,15 +52,13 @@ class Window:
     cross_track: float
 
 
-def merge_windows(windows: list[Window], gap: float = 0.0) -> list[Window]:
-    """Sorted windows with those that touch (or are at most ``gap`` apart) joined.
+def merge_windows(windows: list[Window]) -> list[Window]:
+    """Sorted windows with those that touch or overlap joined.
 
     Parameters
     ----------
     windows : list of Window
         Windows in any order.
-    gap : float, default 0
-        Largest separation (s) at which two windows still count as one pass.
 
     Returns
     -------
@@ -70,7 +68,7 @@ def merge_windows(windows: list[Window], gap: float = 0.0) -> list[Window]:
     """
     out: list[Window] = []
     for w in sorted(windows, key=lambda w: (w.t_enter, w.t_exit)):
-        if out and w.t_enter <= out[-1].t_exit + gap:
+        if out and w.t_enter <= out[-1].t_exit:
             last = out[-1]
             best = last if last.cross_track <= w.cross_track else w
             out[-1] = Window(
