@@ -297,6 +297,30 @@ def test_work_beyond_reach_is_refused_unless_forced() -> None:
     checks.scenario_warnings(scen(), None)  # the closed form alone is never refused
 
 
+def test_work_estimate_counts_the_multirate_jitters_fixed_work_a_field(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Fields of a few samples under 0.1 Hz jitter: the work is the jitter's, not the samples'.
+
+    Each field's first multi-rate window computes whole grid chunks (two FFT pairs of
+    4320 points an axis here, ~1.3 ms): the estimate adds those points to each field's
+    samples, and a refusal names them.
+    """
+    from acqsim.physics.vibration.model import field_start_points
+
+    tiny = scen("vibration.bandwidth_Hz=0.1", "scan.fou_mrad=0.01", "scan.speed_urad_per_s=100000")
+    w = checks.work_estimate(tiny, "windowed")
+    points = field_start_points(tiny.vibration_std, 0.1, tiny.sample_rate_Hz)
+    assert points > 10_000
+    assert w.field_start_samples == points * checks.SAMPLES_PER_FFT_POINT
+    assert w.samples_per_field < 10 < w.field_start_samples
+    assert w.samples_per_trial == w.fields * (w.samples_per_field + w.field_start_samples)
+    assert checks.work_estimate(scen(), "windowed").field_start_samples == 0.0  # polyphase
+    monkeypatch.setattr(checks, "MAX_TRIAL_SAMPLES", w.samples_per_trial / 2)
+    with pytest.raises(InputError, match=r"jitter's fixed work of .* samples' worth"):
+        checks.check_work(tiny, "windowed")
+
+
 def test_cli_refuses_work_beyond_reach_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     from acqsim.cli import main
 

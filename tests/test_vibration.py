@@ -351,6 +351,74 @@ def test_multirate_window_equals_slice_bitwise(
         assert np.array_equal(x, full[0][a:b]) and np.array_equal(y, full[1][a:b]), (a, b)
 
 
+def test_multirate_chunk_cache_changes_no_value() -> None:
+    """Windows of several fields, interleaved, equal those of a model that keeps no chunk.
+
+    The cached model reuses the grid chunks its earlier windows computed (at most
+    CACHED_CHUNKS a band); the reference model has its cache emptied before every
+    window, so each of its values is computed afresh. Bitwise equal, cache bounded.
+    """
+    from acqsim.physics.vibration.multirate import CACHED_CHUNKS
+
+    cached = VibrationModel(SIGMA, LOW_BAND, LOW_FS, psd=(PSD_F, PSD_S))
+    fresh = VibrationModel(SIGMA, LOW_BAND, LOW_FS, psd=(PSD_F, PSD_S))
+    assert cached.method == "multirate"
+    rng = np.random.default_rng(11)
+    fields = {seed: (streams(seed), streams(seed)) for seed in (3, 4, 5)}
+    for _ in range(60):
+        seed = int(rng.integers(3, 6))
+        a = int(rng.integers(0, 50_000))
+        b = a + int(rng.integers(1, 20_000))
+        for band in fresh.bands:
+            band._cache.clear()
+        got = cached.window(*fields[seed][0], a, b)
+        want = fresh.window(*fields[seed][1], a, b)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]), (seed, a, b)
+        assert all(len(band._cache) <= CACHED_CHUNKS for band in cached.bands)
+
+
+@pytest.mark.parametrize(
+    ("band", "fs", "psd"),
+    [(0.1, FS, None), (0.01, FS, None), (LOW_BAND, LOW_FS, (PSD_F, PSD_S)), (0.2, 2000.0, None)],
+)
+def test_field_start_points_count_the_ffts_of_a_field_start(
+    band: float,
+    fs: float,
+    psd: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The work estimate's fixed work of a field: the FFT points of a two-sample window.
+
+    Counted by wrapping scipy.fft.rfft during the window of a new field (each rfft is
+    followed by an irfft of the same length; the estimate counts the pair as its length):
+    the estimate (chunk + taps - 1 a pair, before rounding to a fast length; bands
+    without content included) is within 15 % below and 50 % above the points done.
+    """
+    from scipy import fft as sfft
+
+    from acqsim.physics.vibration.model import field_start_points
+
+    m = VibrationModel(SIGMA, band, fs, psd=psd)
+    assert m.method == "multirate"
+    done = [0]
+    rfft = sfft.rfft
+
+    def counted(f):  # type: ignore[no-untyped-def]
+        def wrapped(x, n, *args, **kw):  # type: ignore[no-untyped-def]
+            done[0] += n
+            return f(x, n, *args, **kw)
+
+        return wrapped
+
+    monkeypatch.setattr(sfft, "rfft", counted(rfft))
+    m.window(*streams(9), 0, 2)
+    monkeypatch.undo()
+    estimate = field_start_points(SIGMA, band, fs, psd)
+    assert 0.85 * done[0] <= estimate <= 1.5 * done[0], (estimate, done[0])
+    assert field_start_points(SIGMA, 100.0, FS) == 0  # Table 1: polyphase, no fixed work
+    assert field_start_points(0.0, band, fs, psd) == 0
+
+
 def test_multirate_depends_on_band_lanes_only_causally() -> None:
     # Sample n of a band with L > 1 depends on that band's w[q - M - 2 .. q], q = floor(n/L).
     m = VibrationModel(1.0, 0.01, FS)
@@ -374,6 +442,8 @@ def test_multirate_depends_on_band_lanes_only_causally() -> None:
     q = n // big_l
 
     def sample(values: NDArray[np.float64]) -> float:
+        for b in m.bands:  # the fake lanes share a key: keep no chunk of another's values
+            b._cache.clear()
         x, _ = m.window(Lane(values, offset), Lane(values, offset), n, n + 1)
         return float(x[0])
 

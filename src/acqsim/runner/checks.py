@@ -101,6 +101,10 @@ BYTES_PER_SAMPLE = 88
 BYTES_PER_WINDOW_END = 32
 BASE_BYTES = 400 * 1024**2  # interpreter, NumPy, SciPy, pandas, pyarrow (RSS)
 NS_PER_SAMPLE = 60.0  # full sampling, measured on the Table-1 detector
+#: Detector samples' worth of work of one FFT point of a field's first jitter window
+#: (multi-rate bands; measured 63-76 ns a point for two-sample windows against 65 ns a
+#: detector sample on one machine, tests/test_work_estimate.py counts the points).
+SAMPLES_PER_FFT_POINT = 1.0
 
 
 def expected_consistency(epsilon: float) -> float:
@@ -319,15 +323,41 @@ class WorkEstimate:
         :func:`acqsim.theory.model_point`), at most the engine's field cap.
     samples_per_field : float
         Detector samples evaluated in a field, all links together.
+    field_start_samples : float
+        The fixed work of a field in detector samples' worth, all links: the
+        multi-rate jitter's first window computes its bands' grid chunks whole
+        (:func:`acqsim.physics.vibration.model.field_start_points` FFT points, each
+        :data:`SAMPLES_PER_FFT_POINT`); 0 for the polyphase generator and no jitter.
     samples_per_trial : float
-        ``fields * samples_per_field``: an upper estimate (the last field stops at the
-        acquisition; measured 1.6-2.7x above the mean samples of Table-1 trials).
+        ``fields * (samples_per_field + field_start_samples)``: an upper estimate (the
+        last field stops at the acquisition; measured 1.6-2.7x above the mean samples of
+        Table-1 trials).
     """
 
     field_s: float
     fields: float
     samples_per_field: float
     samples_per_trial: float
+    field_start_samples: float = 0.0
+
+
+def _field_start_samples(scenario: Scenario) -> float:
+    """A link's fixed work a field (detector samples' worth; see :class:`WorkEstimate`)."""
+    from acqsim.physics.vibration.model import field_start_points
+
+    if scenario.vibration_std == 0.0:
+        return 0.0
+    try:
+        psd = None if scenario.psd_file is None else from_psd_file(scenario.psd_file)
+        points = field_start_points(
+            scenario.vibration_std,
+            scenario.vibration_bandwidth_Hz,
+            scenario.sample_rate_Hz,
+            psd,
+        )
+    except (OSError, ValueError, UnicodeDecodeError, ArithmeticError):
+        return 0.0  # the engine's input check reports an unreadable PSD or a bad band
+    return points * SAMPLES_PER_FFT_POINT
 
 
 def work_estimate(
@@ -374,7 +404,8 @@ def work_estimate(
         stretches = 2.0 * r / d + 1.0
         near = math.pi * r * r / (d * v) + stretches * scenario.snr_window_s
         per_field = min(full, links * fs * near)
-    return WorkEstimate(field_s, fields, per_field, fields * per_field)
+    start = links * _field_start_samples(scenario)
+    return WorkEstimate(field_s, fields, per_field, fields * (per_field + start), start)
 
 
 def check_work(scenario: Scenario, sampling: str, force: bool = False) -> None:
@@ -399,7 +430,13 @@ def check_work(scenario: Scenario, sampling: str, force: bool = False) -> None:
         minutes = w.samples_per_trial * NS_PER_SAMPLE * 1e-9 / 60.0
         raise InputError(
             f"{scenario.source}: expected work {w.samples_per_trial:.3g} detector samples a trial "
-            f"({w.fields:.3g} fields of {w.samples_per_field:.3g} samples, {sampling} sampling; "
+            f"({w.fields:.3g} fields of {w.samples_per_field:.3g} samples"
+            + (
+                f" and the jitter's fixed work of {w.field_start_samples:.3g} samples' worth"
+                if w.field_start_samples > 0.0
+                else ""
+            )
+            + f", {sampling} sampling; "
             f"about {minutes:.3g} min a trial) exceeds {MAX_TRIAL_SAMPLES:.0e}; refusing to run "
             f"({keys}; or --force)"
         )

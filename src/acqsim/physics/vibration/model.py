@@ -79,6 +79,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from acqsim.physics.vibration import multirate
 from acqsim.physics.vibration.multirate import MultirateJitter
 from acqsim.physics.vibration.polyphase import PolyphaseJitter
 from acqsim.physics.vibration.psd import lowest_detail_Hz
@@ -89,6 +90,7 @@ __all__ = [
     "METHODS",
     "JitterGenerator",
     "VibrationModel",
+    "field_start_points",
     "generator_bytes",
 ]
 
@@ -188,6 +190,51 @@ def generator_bytes(
     return int(model.design_bytes() + model.memory_bytes(samples))
 
 
+def _chosen_method(
+    method: str,
+    m: int,
+    upsample: int,
+    psd: tuple[ArrayLike, ArrayLike] | None,
+    lowest: float,
+    low_rate: float,
+) -> str:
+    """``method``, with ``auto`` resolved (see :func:`VibrationModel`)."""
+    if method != "auto":
+        return method
+    fits = m * upsample <= MAX_POLYPHASE_TAPS
+    resolves = psd is None or lowest >= low_rate / m
+    return "polyphase" if fits and resolves else "multirate"
+
+
+def field_start_points(
+    std_rad: float,
+    bandwidth_Hz: float,
+    sample_rate_Hz: float = 10_000.0,
+    psd: tuple[ArrayLike, ArrayLike] | None = None,
+    *,
+    low_rate_factor: float = 4.0,
+) -> int:
+    """FFT points of a field's first jitter window (the fixed work of a field; 0 if none).
+
+    The multi-rate generator computes its bands' grid chunks whole, so a field of two
+    samples costs as much jitter as one of a chunk
+    (:func:`acqsim.physics.vibration.multirate.field_start_points`); the polyphase
+    generator's work follows the samples (0 here). Decides the method as
+    :func:`VibrationModel` does with its defaults, without building a design; the
+    inputs are assumed valid (checked by :func:`VibrationModel`).
+    """
+    fs, band = float(sample_rate_Hz), float(bandwidth_Hz)
+    if std_rad == 0.0:
+        return 0
+    upsample = max(1, math.floor(fs / (low_rate_factor * band) * (1 + 1e-12)))
+    low_rate = fs / upsample
+    m = math.ceil(8.0 * low_rate / band)
+    lowest = lowest_detail_Hz(band, psd)
+    if _chosen_method("auto", m, upsample, psd, lowest, low_rate) != "multirate":
+        return 0
+    return multirate.field_start_points(band, fs, lowest)
+
+
 def VibrationModel(
     std_rad: float,
     bandwidth_Hz: float,
@@ -259,10 +306,7 @@ def VibrationModel(
     if m < 1:
         raise ValueError(f"VibrationModel: taps_per_phase must be >= 1, got {taps_per_phase}")
     lowest = lowest_detail_Hz(band, psd)
-    if method == "auto":
-        fits = m * upsample <= MAX_POLYPHASE_TAPS
-        resolves = psd is None or lowest >= low_rate / m
-        method = "polyphase" if fits and resolves else "multirate"
+    method = _chosen_method(method, m, upsample, psd, lowest, low_rate)
     if method == "multirate":
         return MultirateJitter(
             float(std_rad), band, fs, psd, lowest_Hz=lowest, kaiser_beta=kaiser_beta

@@ -23,12 +23,14 @@ from acqsim.streams import BlockStream
 __all__ = [
     "BAND_OVERSAMPLING",
     "BAND_RATIO",
+    "CACHED_CHUNKS",
     "MAX_BAND_TAPS",
     "MAX_BAND_UPSAMPLE",
     "RESOLUTION_DIVISOR",
     "MultirateBand",
     "MultirateJitter",
     "band_plan",
+    "field_start_points",
     "firwin2",
     "peak_response_squared",
     "upper_share",
@@ -45,6 +47,9 @@ MAX_BAND_UPSAMPLE = 65_536
 MAX_BAND_TAPS = 65_536
 #: Frequency resolution of a band's FIR: its lower crossover (or lowest PSD feature) / this.
 RESOLUTION_DIVISOR = 8
+#: Low-rate grid chunks a band keeps (the last computed, per stream): a field's later
+#: windows reuse the chunks its earlier windows computed.
+CACHED_CHUNKS = 4
 
 
 def _smoothstep(z: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -276,6 +281,9 @@ class MultirateBand:
             self.rows = 1
         # history of low-rate numbers before floor(n / L) that sample n needs
         self.history = m - 1 + (3 if big_l > 1 else 0)
+        # the last grid chunks computed, keyed by (stream, chunk): a chunk's values are
+        # the same whichever window asks for them, so reusing one changes no value
+        self._cache: dict[tuple[tuple[bytes, int, int], int], NDArray[np.float64]] = {}
 
     def gain_squared(self, nfft: int = 8192) -> float:
         """Bound on ``||y||^2 / ||w||^2``: interpolation gain^2 times the FIR's peak response^2."""
@@ -283,16 +291,29 @@ class MultirateBand:
         return interp * float(peak_response_squared(self.taps, max(nfft, 16 * self.taps.size)))
 
     def lowrate(self, stream: BlockStream, k0: int, k1: int) -> NDArray[np.float64]:
-        """``u[k0 .. k1-1]``, each value computed in its grid chunk."""
+        """``u[k0 .. k1-1]``, each value computed in its grid chunk.
+
+        The last :data:`CACHED_CHUNKS` chunks computed are kept (keyed by the stream's
+        key, block size and lane, and the chunk): the windows of one field that fall in
+        one chunk compute it once.
+        """
         from scipy import fft as sfft
 
         c, m = self.chunk, self.taps.size
         c0, c1 = k0 // c, (k1 - 1) // c + 1
         out = np.empty((c1 - c0) * c)
+        ident = (stream.key.tobytes(), stream.block_size, stream.lane)
+        cache = self._cache
         for i, cc in enumerate(range(c0, c1)):
-            w = stream.normals(cc * c - m + 1, (cc + 1) * c)
-            conv = sfft.irfft(sfft.rfft(w, self.nfft) * self._spectrum, self.nfft)
-            out[i * c : (i + 1) * c] = conv[m - 1 : m - 1 + c]
+            got = cache.get((ident, cc))
+            if got is None:
+                w = stream.normals(cc * c - m + 1, (cc + 1) * c)
+                conv = sfft.irfft(sfft.rfft(w, self.nfft) * self._spectrum, self.nfft)
+                got = conv[m - 1 : m - 1 + c].copy()
+                if len(cache) >= CACHED_CHUNKS:
+                    del cache[next(iter(cache))]  # the oldest
+                cache[(ident, cc)] = got
+            out[i * c : (i + 1) * c] = got
         result: NDArray[np.float64] = out[k0 - c0 * c : k1 - c0 * c]
         return result
 
@@ -362,6 +383,24 @@ def band_plan(
             )
         plan.append((top, upper, lower, big_l, taps))
     return plan
+
+
+def field_start_points(bandwidth_Hz: float, sample_rate_Hz: float, lowest_Hz: float) -> int:
+    """FFT points a field's first jitter window computes, both axes (an estimate).
+
+    Each band computes its grid chunks whole: a window at a field's start needs the
+    chunk before sample 0 too when the band interpolates (``L > 1``, three earlier
+    low-rate values), so two chunks a band an axis, each an ``rfft`` and ``irfft`` of
+    ``chunk + taps - 1`` points (rounded up to a fast length by the generator), the
+    pair counted as its length. This
+    is the fixed work of a field, whatever its samples: the work estimate counts it.
+    Bands without content are counted too (the plan does not know the PSD).
+    """
+    points = 0
+    for _top, _upper, _lower, big_l, taps in band_plan(bandwidth_Hz, sample_rate_Hz, lowest_Hz):
+        chunk = max(4096, 4 * taps)
+        points += 2 * (2 if big_l > 1 else 1) * (chunk + taps - 1)
+    return points
 
 
 class MultirateJitter:
