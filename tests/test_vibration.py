@@ -351,6 +351,36 @@ def test_multirate_window_equals_slice_bitwise(
         assert np.array_equal(x, full[0][a:b]) and np.array_equal(y, full[1][a:b]), (a, b)
 
 
+@pytest.mark.parametrize(("m", "big_l", "rows"), [(32, 25, 700), (7, 3, 50), (1, 4, 9), (4, 1, 33)])
+def test_polyphase_fir_sums_in_its_documented_order(m: int, big_l: int, rows: int) -> None:
+    """The compiled FIR equals the same sums done by NumPy in the documented order, bitwise.
+
+    Four taps at a time, ((c0 w0 + c1 w1) + (c2 w2 + c3 w3)) added to the running sum,
+    the last M mod 4 one at a time (elementwise NumPy arithmetic is exact IEEE per
+    element, so the order alone decides the bits); and the matrix product to rounding.
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from acqsim.physics.vibration.compiled import polyphase_fir
+
+    rng = np.random.default_rng(m * 100 + big_l)
+    mat = np.ascontiguousarray(rng.standard_normal((m, big_l)))
+    w = rng.standard_normal(rows + m - 1)
+    got = polyphase_fir(w, mat).reshape(rows, big_l)
+    want = np.zeros((rows, big_l))
+    j = 0
+    while j + 4 <= m:
+        c = mat[j : j + 4]
+        s = [w[j + i : j + i + rows, None] * c[i] for i in range(4)]
+        want += (s[0] + s[1]) + (s[2] + s[3])
+        j += 4
+    for jj in range(j, m):
+        want += w[jj : jj + rows, None] * mat[jj]
+    assert np.array_equal(got, want)
+    product = sliding_window_view(w, m) @ mat
+    assert np.allclose(got, product, rtol=0.0, atol=1e-13 * np.abs(product).max())
+
+
 def test_multirate_chunk_cache_changes_no_value() -> None:
     """Windows of several fields, interleaved, equal those of a model that keeps no chunk.
 

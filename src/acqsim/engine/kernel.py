@@ -526,7 +526,10 @@ def warm() -> None:
     it importing numba. A process that runs no trial (``acqsim run`` with worker
     processes, the closed-form commands) never loads them.
     """
+    from acqsim.physics.vibration.compiled import polyphase_fir
+
     x = np.zeros(4)
+    polyphase_fir(x, np.zeros((2, 2)))  # the jitter's FIR (not in _compiled: physics layer)
     nodes = (2, 0, np.zeros((2, 4)), (x, x, x, x))
     positions_exponent(0, 4, nodes, (x, x), 0.0, 0.0, 1.0, x)
     offsets_exponent((x, x), (x, x), (0.0, 0.0), 1.0, np.zeros(4))
