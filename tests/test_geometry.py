@@ -488,13 +488,17 @@ def test_node_spacing_keeps_positions_within_1e_12_rad(pitch: float, speed: floa
     positions over the first ten turns (largest curvature): within 1e-12 rad."""
     fs = 10_000.0
     g = spiral.node_samples(fs, pitch, speed)
-    assert g in spiral.NODE_CHOICES and spiral.NODE_SAMPLES % g == 0
+    assert g in spiral.NODE_CHOICES and spiral.NODE_GRID % g == 0
     n = int(min(2e6, spiral.field_duration(10 * pitch, pitch, speed) * fs))
     x, y = spiral.sample_positions(0, n, fs, pitch, speed, g)
     xe, ye = spiral.position(np.arange(n) / fs, pitch, speed)
     assert float(np.max(np.hypot(x - xe, y - ye))) <= 1e-12
 
 
-def test_node_spacing_of_table_1_is_unchanged() -> None:
-    assert spiral.node_samples(10_000.0, 30e-6, 10e-6) == spiral.NODE_SAMPLES == 50
+def test_node_spacing_of_table_1_and_the_kernels_chunks() -> None:
+    from acqsim.engine import kernel
+
+    assert spiral.node_samples(10_000.0, 30e-6, 10e-6) == 160  # d / 187.5 between nodes
+    assert all(spiral.NODE_GRID % g == 0 for g in spiral.NODE_CHOICES)
+    assert kernel.CHUNK % spiral.NODE_GRID == 0 and kernel.CHUNK_NEAR % spiral.NODE_GRID == 0
     assert spiral.node_samples(2_000.0, 8e-6, 8000e-6) == 1  # 4 urad a sample: every sample a node

@@ -68,9 +68,9 @@ __all__ = [
 
 KERNEL_ENV = "ACQSIM_KERNEL"
 KERNELS = ("numba", "numpy")
-# detector samples per chunk: a multiple of the spiral node spacing (50
-# samples) and of the jitter chunks (16 low-rate rows x 25 samples) of Table 1,
-# so that chunks aligned to the field start add no work at their seams
+# detector samples per chunk: a multiple of every spiral node spacing
+# (acqsim.scan.spiral.NODE_GRID, 800 samples), so that chunks aligned to the field
+# start add no node at their seams
 CHUNK = 128_000
 # once a window average reaches NEAR_FRACTION of Q-bar, chunks of CHUNK_NEAR
 # samples (also a multiple of both grids): a crossing may be near, and the

@@ -36,6 +36,7 @@ import numpy.typing as npt
 
 __all__ = [
     "NODE_CHOICES",
+    "NODE_GRID",
     "NODE_PATH_PITCHES",
     "NODE_SAMPLES",
     "FloatArray",
@@ -358,16 +359,23 @@ def field_duration_relative_error(fou: float, pitch: float, speed: float) -> flo
 # detector-rate trajectory
 # --------------------------------------------------------------------------- #
 NODE_SAMPLES = 50
-"""Detector samples per interpolation node of :func:`sample_positions` (the most; see
+"""Detector samples per interpolation node of :func:`sample_positions` and
+:func:`position_nodes` when no spacing is given (the engine passes
 :func:`node_samples`)."""
 
-#: Node spacings :func:`node_samples` chooses from: divisors of :data:`NODE_SAMPLES`, so
-#: that every spacing divides the compiled kernel's chunk.
-NODE_CHOICES = (50, 25, 10, 5, 2, 1)
+#: Every node spacing :func:`node_samples` chooses divides this many samples, and the
+#: compiled kernel's chunks are multiples of it (``tests/test_geometry.py``), so chunks
+#: aligned to the field start add no node at their seams.
+NODE_GRID = 800
+#: Node spacings :func:`node_samples` chooses from, the widest first: divisors of
+#: :data:`NODE_GRID`.
+NODE_CHOICES = (800, 400, 200, 160, 100, 50, 25, 10, 5, 2, 1)
 #: Largest path between nodes, in pitches: the Hermite error grows as the fourth power
-#: of the path between nodes and is at most 1.1e-13 rad (d <= 60 urad, the first ten
-#: turns, where the curvature is largest) at d/256 (``tests/test_geometry.py``).
-NODE_PATH_PITCHES = 1.0 / 256.0
+#: of the path between nodes; at most d/160 it is within 1e-12 rad (measured 6.6e-13 at
+#: worst, d = 60 urad at 23 urad/s, over the first ten turns, where the curvature is
+#: largest; ``tests/test_geometry.py``), a millionth of the narrowest beam. (Until
+#: 1/256, at most 50 samples: 1.1e-13 rad, a node every 50 samples at Table 1.)
+NODE_PATH_PITCHES = 1.0 / 160.0
 
 
 def node_samples(sample_rate: float, pitch: float, speed: float) -> int:
@@ -375,7 +383,7 @@ def node_samples(sample_rate: float, pitch: float, speed: float) -> int:
     :data:`NODE_CHOICES` whose path between nodes, ``g v / f_s``, is at most
     :data:`NODE_PATH_PITCHES` of the pitch (1 when even one sample is farther).
 
-    Table 1 (d = 30 urad, v = 10 urad/s, f_s = 10 kHz): 50. A fast scan of a fine
+    Table 1 (d = 30 urad, v = 10 urad/s, f_s = 10 kHz): 160. A fast scan of a fine
     pitch -- v / f_s a sizeable part of d -- gets exact nodes at every sample.
     """
     step = speed / sample_rate

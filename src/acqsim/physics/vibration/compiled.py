@@ -31,7 +31,10 @@ __all__ = ["polyphase_fir"]
 
 
 def _polyphase_fir(
-    w: NDArray[np.float64], mat: NDArray[np.float64], acc: NDArray[np.float64], out: NDArray[np.float64]
+    w: NDArray[np.float64],
+    mat: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    out: NDArray[np.float64],
 ) -> None:
     """Compiled body of :func:`polyphase_fir` (see there)."""
     m, big_l = mat.shape
