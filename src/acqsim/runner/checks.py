@@ -34,6 +34,12 @@ What is checked:
   jitter band the polyphase filter cannot hold ends in one line.
 * ``--sampling full`` evaluates every detector sample of every field: above
   :data:`FULL_WARN_SAMPLES` samples a field it warns of the time it takes.
+* Work beyond reach (:func:`check_work`, :func:`work_estimate`): a field longer than
+  :data:`MAX_FIELD_S`, or more than :data:`MAX_TRIAL_SAMPLES` expected detector samples a
+  trial -- the expected fields (1 / P_S, at most the engine's cap) times a field's
+  samples (windowed: the stretches within the skip radius) plus its fixed work (a
+  multi-rate jitter band computes whole grid chunks at a field's start, counted as
+  :data:`SAMPLES_PER_FFT_POINT` a point) -- is refused in one line, unless forced.
 """
 
 from __future__ import annotations
@@ -63,6 +69,7 @@ __all__ = [
     "MAX_FIELD_S",
     "MAX_TRIAL_SAMPLES",
     "POWER_SANITY_W",
+    "SAMPLES_PER_FFT_POINT",
     "TABLE2_CONSISTENCY",
     "WARN_BYTES",
     "WorkEstimate",

@@ -190,6 +190,16 @@ def generator_bytes(
     return int(model.design_bytes() + model.memory_bytes(samples))
 
 
+def _polyphase_layout(
+    fs: float, band: float, low_rate_factor: float, taps_per_phase: int | None
+) -> tuple[int, float, int]:
+    """``L``, ``f_l`` (Hz) and ``M`` of the polyphase design (see :func:`VibrationModel`)."""
+    upsample = max(1, math.floor(fs / (low_rate_factor * band) * (1 + 1e-12)))
+    low_rate = fs / upsample
+    m = math.ceil(8.0 * low_rate / band) if taps_per_phase is None else int(taps_per_phase)
+    return upsample, low_rate, m
+
+
 def _chosen_method(
     method: str,
     m: int,
@@ -226,9 +236,7 @@ def field_start_points(
     fs, band = float(sample_rate_Hz), float(bandwidth_Hz)
     if std_rad == 0.0:
         return 0
-    upsample = max(1, math.floor(fs / (low_rate_factor * band) * (1 + 1e-12)))
-    low_rate = fs / upsample
-    m = math.ceil(8.0 * low_rate / band)
+    upsample, low_rate, m = _polyphase_layout(fs, band, low_rate_factor, None)
     lowest = lowest_detail_Hz(band, psd)
     if _chosen_method("auto", m, upsample, psd, lowest, low_rate) != "multirate":
         return 0
@@ -300,9 +308,7 @@ def VibrationModel(
         )
     if method not in METHODS:
         raise ValueError(f"VibrationModel: method must be one of {METHODS}, got {method!r}")
-    upsample = max(1, math.floor(fs / (low_rate_factor * band) * (1 + 1e-12)))
-    low_rate = fs / upsample
-    m = math.ceil(8.0 * low_rate / band) if taps_per_phase is None else int(taps_per_phase)
+    upsample, low_rate, m = _polyphase_layout(fs, band, low_rate_factor, taps_per_phase)
     if m < 1:
         raise ValueError(f"VibrationModel: taps_per_phase must be >= 1, got {taps_per_phase}")
     lowest = lowest_detail_Hz(band, psd)
