@@ -130,6 +130,23 @@ def test_resumed_run_reruns_only_the_missing_shard_with_the_same_result(tmp_path
     assert pq.read_table(victim).equals(before, check_metadata=True)
 
 
+def test_on_wait_runs_once_here_while_the_workers_run(tmp_path: Path) -> None:
+    """With worker processes the caller's ``on_wait`` runs once in this process, before
+    the first shard is collected; a run in this process has no wait and never calls it."""
+    scenario = fast()
+    calls: list[tuple[int, int]] = []  # (pid, shards collected so far)
+    done: list[tuple[int, int]] = []
+
+    def wait() -> None:
+        calls.append((os.getpid(), len(done)))
+
+    kw: dict[str, Any] = {"trials": 8, "seed": SEED, "shard_size": 2, "on_wait": wait}
+    run(scenario, out=tmp_path / "two", workers=2, on_shard=lambda a, b: done.append((a, b)), **kw)
+    assert calls == [(os.getpid(), 0)] and len(done) == 4
+    run(scenario, out=tmp_path / "one", workers=1, **kw)
+    assert len(calls) == 1
+
+
 def _cli_args(out: Path, trials: int, *extra: str) -> list[str]:
     sets = [a for k, v in FAST.items() for a in ("--set", f"{k}={v}")]
     return [

@@ -143,6 +143,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def import_summary() -> None:
+    """Import what the run's summary needs beyond the run: the control variates' means
+    take SciPy's quadrature, whose import (about 0.4 s) otherwise came after the last
+    shard; done while the worker processes start (:func:`acqsim.runner.run.run`'s
+    ``on_wait``)."""
+    import scipy.integrate  # noqa: F401
+
+    import acqsim.analysis.cv.runs  # noqa: F401
+
+
 def simulate(
     scenario: Scenario, args: argparse.Namespace
 ) -> tuple[RunResult, prec.PrecisionRun | None]:
@@ -185,6 +195,7 @@ def simulate(
         dask=args.dask,
         overwrite=args.overwrite,
         quiet=args.quiet or args.json,
+        on_wait=import_summary,
     )
     try:
         with as_flags(**RUN_FLAGS, pilot="--pilot", target="--precision"):

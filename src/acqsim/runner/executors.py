@@ -82,8 +82,13 @@ def execute(
     workers: int | None,
     dask: str | Any | None,
     progress: Callable[[int], None] | None = None,
+    on_wait: Callable[[], None] | None = None,
 ) -> Iterator[Shard]:
-    """Run the shards; yields (range, rows, CPU s) as shards finish (in any order)."""
+    """Run the shards; yields (range, rows, CPU s) as shards finish (in any order).
+
+    ``on_wait`` is called once in this process after the shards are submitted to a
+    local worker pool, while its workers start and run (not in process, not on Dask).
+    """
     if not todo:
         return
     # one shard of this run, by its trial range: the same function whoever runs it
@@ -99,6 +104,8 @@ def execute(
         futures: dict[Future[tuple[list[dict[str, Any]], float]], tuple[int, int]] = {
             pool.submit(shard, a, b): (a, b) for a, b in todo
         }
+        if on_wait is not None:
+            on_wait()
         for fut in as_completed(futures):
             yield (futures[fut], *fut.result())
 

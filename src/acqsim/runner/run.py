@@ -45,6 +45,7 @@ class RunOptions:
     dask: str | Any | None = None
     overwrite: bool = False
     quiet: bool = True
+    on_wait: Callable[[], None] | None = None
 
     def keywords(self) -> dict[str, Any]:
         """The options as keyword arguments of :func:`run`."""
@@ -100,6 +101,7 @@ def run(
     quiet: bool = True,
     on_shard: Callable[[int, int], None] | None = None,
     limit: int | None = None,
+    on_wait: Callable[[], None] | None = None,
 ) -> RunResult:
     """Simulate ``trials`` trials of ``scenario``.
 
@@ -130,6 +132,11 @@ def run(
     limit : int, optional
         Run and return only the shards of trials [0, limit) of the ``trials``-trial
         run; the run directory still describes ``trials`` and a later call resumes.
+    on_wait : callable, optional
+        Called once in this process while local worker processes start and run the
+        shards (not for a run in this process or on Dask): work the caller needs
+        afterwards (``acqsim run`` imports its summary's quadrature there, which
+        otherwise came after the last shard).
 
     Returns
     -------
@@ -167,7 +174,7 @@ def run(
         local = in_process(todo, workers, dask)
         per_trial = bar.advance if bar.active and local else None
         out_str = None if out_path is None else str(out_path)
-        shards = execute(todo, scenario.values, cfg, out_str, workers, dask, per_trial)
+        shards = execute(todo, scenario.values, cfg, out_str, workers, dask, per_trial, on_wait)
         fresh, cpu_s = _collect(shards, writer, bar, not local, on_shard)
         return RunResult(
             trials=_trial_table(ranges, done, fresh),
