@@ -68,7 +68,11 @@ class SIValue:
         self.section = section
         self.key = key
         self.default = default
+        self.name = key
         self.__doc__ = f"{doc} (from ``{section}.{key}``)."
+
+    def __set_name__(self, owner: type[Any], name: str) -> None:
+        self.name = name
 
     @overload
     def __get__(self, obj: None, owner: type[Any] | None = None) -> SIValue: ...
@@ -81,7 +85,12 @@ class SIValue:
             return self
         body = obj.values[self.section]
         value = body[self.key] if self.default is None else body.get(self.key, self.default)
-        return to_si(self.key, value)
+        si = to_si(self.key, value)
+        # kept on the instance, which this (non-data) descriptor then no longer sees: the
+        # engine reads these per field and per trial (a scenario's values are not changed
+        # after it is built)
+        obj.__dict__[self.name] = si
+        return si
 
 
 @dataclass(frozen=True)
