@@ -300,25 +300,39 @@ def test_work_beyond_reach_is_refused_unless_forced() -> None:
 def test_work_estimate_counts_the_multirate_jitters_fixed_work_a_field(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Fields of a few samples under 0.1 Hz jitter: the work is the jitter's, not the samples'.
+    """Multi-rate jitter's fixed work a field: grid chunks, or direct convolution.
 
-    Each field's first multi-rate window computes whole grid chunks (two FFT pairs of
-    4320 points an axis here, ~1.3 ms): the estimate adds those points to each field's
-    samples, and a refusal names them.
+    Table 1 under the shipped 1 Hz Gauss-Markov PSD (five bands; the four of 1067-2048
+    taps at L = 6 .. 1600 on the FFT grid, whose first window computes whole chunks, the
+    last direct): counted in FFT points a field, and a refusal names it. Fields of a few samples under 0.1 Hz jitter: the band convolves directly (its
+    128 taps for the few values a field needs), a few points' worth.
     """
     from acqsim.physics.vibration.model import field_start_points
+    from acqsim.physics.vibration.psd import from_psd_file
+
+    long_fields = scen("vibration.preset=lowfreq-gauss-markov-1Hz")
+    w = checks.work_estimate(long_fields, "windowed")
+    samples = int(math.floor(w.field_s * long_fields.sample_rate_Hz)) + 1
+    points = field_start_points(
+        long_fields.vibration_std,
+        long_fields.vibration_bandwidth_Hz,
+        long_fields.sample_rate_Hz,
+        from_psd_file(long_fields.psd_file),
+        field_samples=samples,
+    )
+    assert points > 50_000
+    assert w.field_start_samples == points * checks.SAMPLES_PER_FFT_POINT
+    assert w.samples_per_trial == w.fields * (w.samples_per_field + w.field_start_samples)
+    # below the fixed work alone, which the windowed estimate keeps
+    monkeypatch.setattr(checks, "MAX_TRIAL_SAMPLES", w.fields * w.field_start_samples / 2)
+    with pytest.raises(InputError, match=r"jitter's fixed work of .* samples' worth"):
+        checks.check_work(long_fields, "windowed")
+    monkeypatch.undo()
 
     tiny = scen("vibration.bandwidth_Hz=0.1", "scan.fou_mrad=0.01", "scan.speed_urad_per_s=100000")
-    w = checks.work_estimate(tiny, "windowed")
-    points = field_start_points(tiny.vibration_std, 0.1, tiny.sample_rate_Hz)
-    assert points > 10_000
-    assert w.field_start_samples == points * checks.SAMPLES_PER_FFT_POINT
-    assert w.samples_per_field < 10 < w.field_start_samples
-    assert w.samples_per_trial == w.fields * (w.samples_per_field + w.field_start_samples)
+    t = checks.work_estimate(tiny, "windowed")
+    assert t.samples_per_field < 10 and 0 < t.field_start_samples < 10
     assert checks.work_estimate(scen(), "windowed").field_start_samples == 0.0  # polyphase
-    monkeypatch.setattr(checks, "MAX_TRIAL_SAMPLES", w.samples_per_trial / 2)
-    with pytest.raises(InputError, match=r"jitter's fixed work of .* samples' worth"):
-        checks.check_work(tiny, "windowed")
 
 
 def test_cli_refuses_work_beyond_reach_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:

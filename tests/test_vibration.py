@@ -381,6 +381,49 @@ def test_polyphase_fir_sums_in_its_documented_order(m: int, big_l: int, rows: in
     assert np.allclose(got, product, rtol=0.0, atol=1e-13 * np.abs(product).max())
 
 
+@pytest.mark.parametrize(
+    ("band", "fs", "psd"), [(0.01, FS, None), (LOW_BAND, LOW_FS, (PSD_F, PSD_S))]
+)
+def test_multirate_direct_bands_agree_with_the_grid_and_are_exact_in_every_window(
+    band: float, fs: float, psd: tuple[NDArray[np.float64], NDArray[np.float64]] | None
+) -> None:
+    """Bands that convolve directly (the generator of a field of 3 samples) give the grid's
+    values to rounding, and any window of them equals the same slice of a long one bitwise.
+
+    Tolerance: the FFT and the direct sum differ by rounding, ~1e-15 of the band's scale
+    per value (taps x eps); 1e-12 of the series' largest value is far above that.
+    """
+    grid = VibrationModel(SIGMA, band, fs, psd=psd)
+    direct = VibrationModel(SIGMA, band, fs, psd=psd, field_samples=3)
+    assert [b.direct for b in grid.bands] == [False] * len(grid.bands)
+    assert all(b.direct for b in direct.bands)
+    n = 200_000
+    want = grid.window(*streams(5), 0, n)
+    got = direct.window(*streams(5), 0, n)
+    for a, b in zip(got, want, strict=True):
+        assert np.allclose(a, b, rtol=0.0, atol=1e-12 * np.abs(b).max())
+    rng = np.random.default_rng(8)
+    sx, sy = streams(5)
+    cuts = [(0, 1), (0, 3), (n - 1, n)]
+    cuts += [
+        (int(a), int(a) + int(rng.integers(1, 20_000))) for a in rng.integers(0, n - 20_000, 30)
+    ]
+    for a, b in cuts:
+        x, y = direct.window(sx, sy, a, b)
+        assert np.array_equal(x, got[0][a:b]) and np.array_equal(y, got[1][a:b]), (a, b)
+
+
+def test_direct_convolution_where_a_field_needs_few_values() -> None:
+    """The choice per band: direct for fields of a few samples and for bands of few taps at
+    a high L; the FFT grid for long fields of many taps; the grid without a field length."""
+    from acqsim.physics.vibration.multirate import direct_is_cheaper
+
+    assert direct_is_cheaper(5, 2048, 3) and direct_is_cheaper(1, 1280, 3)
+    assert not direct_is_cheaper(5, 2048, 10**8) and not direct_is_cheaper(1, 1280, 10**8)
+    assert direct_is_cheaper(6250, 128, 10**8)  # 0.1 Hz at 10 kHz: 128 taps a 6250 samples
+    assert not direct_is_cheaper(5, 2048, None)
+
+
 def test_multirate_chunk_cache_changes_no_value() -> None:
     """Windows of several fields, interleaved, equal those of a model that keeps no chunk.
 

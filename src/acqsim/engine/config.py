@@ -123,7 +123,16 @@ class EngineConfig:
         psd = None
         if scenario.psd_file is not None:
             psd = from_psd_file(scenario.psd_file)
-        vib = VibrationModel(scenario.vibration_std, scenario.vibration_bandwidth_Hz, fs, psd=psd)
+        path = scan_path(scenario)
+        t_field = path.duration
+        field_samples = int(math.floor(t_field * fs)) + 1
+        vib = VibrationModel(
+            scenario.vibration_std,
+            scenario.vibration_bandwidth_Hz,
+            fs,
+            psd=psd,
+            field_samples=field_samples,
+        )
         shape = scenario.turbulence_shape
         turb = TurbulenceModel(
             scenario.turbulence_scale,
@@ -134,8 +143,6 @@ class EngineConfig:
         )
         budget = link_budget(scenario)
         p_t = design_transmit_power(scenario)
-        path = scan_path(scenario)
-        t_field = path.duration
         peak_gain = budget.peak_gain(scenario.divergence)
         snr_per_gain = budget.snr_per_gain(p_t)
         peak_snr = float(snr_per_gain * peak_gain * turb.scale)
@@ -160,7 +167,7 @@ class EngineConfig:
             turbulence=turb,
             skip=skip,
             field_duration_s=t_field,
-            field_samples=int(math.floor(t_field * fs)) + 1,
+            field_samples=field_samples,
             node_samples=spiral.node_samples(fs, scenario.pitch, scenario.speed),
             path=path,
             ephemeris=ephemeris,

@@ -332,7 +332,8 @@ class WorkEstimate:
         Detector samples evaluated in a field, all links together.
     field_start_samples : float
         The fixed work of a field in detector samples' worth, all links: the
-        multi-rate jitter's first window computes its bands' grid chunks whole
+        multi-rate jitter's first window computes its bands' grid chunks whole, or a
+        band convolves directly where that costs less for the field's length
         (:func:`acqsim.physics.vibration.model.field_start_points` FFT points, each
         :data:`SAMPLES_PER_FFT_POINT`); 0 for the polyphase generator and no jitter.
     samples_per_trial : float
@@ -348,11 +349,12 @@ class WorkEstimate:
     field_start_samples: float = 0.0
 
 
-def _field_start_samples(scenario: Scenario) -> float:
-    """A link's fixed work a field (detector samples' worth; see :class:`WorkEstimate`)."""
+def _field_start_samples(scenario: Scenario, field_s: float) -> float:
+    """A link's fixed work a field of ``field_s`` seconds (detector samples' worth; see
+    :class:`WorkEstimate`)."""
     from acqsim.physics.vibration.model import field_start_points
 
-    if scenario.vibration_std == 0.0:
+    if scenario.vibration_std == 0.0 or not math.isfinite(field_s):
         return 0.0
     try:
         psd = None if scenario.psd_file is None else from_psd_file(scenario.psd_file)
@@ -361,6 +363,7 @@ def _field_start_samples(scenario: Scenario) -> float:
             scenario.vibration_bandwidth_Hz,
             scenario.sample_rate_Hz,
             psd,
+            field_samples=int(math.floor(field_s * scenario.sample_rate_Hz)) + 1,
         )
     except (OSError, ValueError, UnicodeDecodeError, ArithmeticError):
         return 0.0  # the engine's input check reports an unreadable PSD or a bad band
@@ -411,7 +414,7 @@ def work_estimate(
         stretches = 2.0 * r / d + 1.0
         near = math.pi * r * r / (d * v) + stretches * scenario.snr_window_s
         per_field = min(full, links * fs * near)
-    start = links * _field_start_samples(scenario)
+    start = links * _field_start_samples(scenario, field_s)
     return WorkEstimate(field_s, fields, per_field, fields * (per_field + start), start)
 
 

@@ -223,6 +223,7 @@ def field_start_points(
     psd: tuple[ArrayLike, ArrayLike] | None = None,
     *,
     low_rate_factor: float = 4.0,
+    field_samples: int | None = None,
 ) -> int:
     """FFT points of a field's first jitter window (the fixed work of a field; 0 if none).
 
@@ -240,7 +241,7 @@ def field_start_points(
     lowest = lowest_detail_Hz(band, psd)
     if _chosen_method("auto", m, upsample, psd, lowest, low_rate) != "multirate":
         return 0
-    return multirate.field_start_points(band, fs, lowest)
+    return multirate.field_start_points(band, fs, lowest, field_samples)
 
 
 def VibrationModel(
@@ -253,6 +254,7 @@ def VibrationModel(
     taps_per_phase: int | None = None,
     kaiser_beta: float = 4.0,
     method: str = "auto",
+    field_samples: int | None = None,
 ) -> JitterGenerator:
     """Two independent jitter axes with std σ each, coloured by a PSD: the generator.
 
@@ -282,6 +284,12 @@ def VibrationModel(
         The generator (module notes): ``auto`` keeps the polyphase design
         where it has at most :data:`MAX_POLYPHASE_TAPS` taps and resolves the
         PSD, else multi-rate.
+
+    field_samples : int, optional
+        Detector samples of a field (the engine's): a multi-rate band convolves directly
+        where that costs less for such fields than its FFT grid
+        (:func:`acqsim.physics.vibration.multirate.direct_is_cheaper`). The values are
+        the same to rounding either way; in one generator every window is exact.
 
     Returns
     -------
@@ -315,7 +323,13 @@ def VibrationModel(
     method = _chosen_method(method, m, upsample, psd, lowest, low_rate)
     if method == "multirate":
         return MultirateJitter(
-            float(std_rad), band, fs, psd, lowest_Hz=lowest, kaiser_beta=kaiser_beta
+            float(std_rad),
+            band,
+            fs,
+            psd,
+            lowest_Hz=lowest,
+            kaiser_beta=kaiser_beta,
+            field_samples=field_samples,
         )
     return PolyphaseJitter(
         float(std_rad), band, fs, psd, upsample=upsample, taps_per_phase=m, kaiser_beta=kaiser_beta

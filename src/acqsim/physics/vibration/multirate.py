@@ -17,6 +17,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
+from acqsim.physics.vibration.compiled import polyphase_fir
 from acqsim.physics.vibration.psd import check_psd
 from acqsim.streams import BlockStream
 
@@ -24,12 +25,14 @@ __all__ = [
     "BAND_OVERSAMPLING",
     "BAND_RATIO",
     "CACHED_CHUNKS",
+    "DIRECT_MACS_PER_FFT_POINT",
     "MAX_BAND_TAPS",
     "MAX_BAND_UPSAMPLE",
     "RESOLUTION_DIVISOR",
     "MultirateBand",
     "MultirateJitter",
     "band_plan",
+    "direct_is_cheaper",
     "field_start_points",
     "firwin2",
     "peak_response_squared",
@@ -50,6 +53,10 @@ RESOLUTION_DIVISOR = 8
 #: Low-rate grid chunks a band keeps (the last computed, per stream): a field's later
 #: windows reuse the chunks its earlier windows computed.
 CACHED_CHUNKS = 4
+#: Multiply-adds of a band's direct FIR that cost what one point of its FFT grid chunk
+#: costs (measured on one machine: 0.12 ns a multiply-add of the compiled loop, 63 ns a
+#: point of a chunk's normals, rfft and irfft); see :func:`direct_is_cheaper`.
+DIRECT_MACS_PER_FFT_POINT = 500
 
 
 def _smoothstep(z: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -209,6 +216,40 @@ def window_range(n0: int, n1: int) -> tuple[int, int]:
     return n0, n1
 
 
+def _grid(taps: int) -> tuple[int, int]:
+    """A band's grid chunk (low-rate values) and its FFT length before rounding up."""
+    chunk = max(4096, 4 * taps)
+    return chunk, chunk + taps - 1
+
+
+def _field_values(big_l: int, field_samples: int) -> int:
+    """Low-rate values the windows of a field of ``field_samples`` samples need."""
+    return field_samples // big_l + 2 + (3 if big_l > 1 else 0)
+
+
+def _fft_points(big_l: int, taps: int, field_samples: int) -> int:
+    """FFT points a field's windows compute on the grid (whole chunks, and the chunk
+    before sample 0 when the band interpolates), counted as :func:`field_start_points`."""
+    chunk, points = _grid(taps)
+    chunks = _field_values(big_l, field_samples) // chunk + 1 + (1 if big_l > 1 else 0)
+    return chunks * points
+
+
+def direct_is_cheaper(big_l: int, taps: int, field_samples: int | None) -> bool:
+    """Whether a band computes a field's low-rate values by direct convolution.
+
+    Direct: ``taps`` multiply-adds a value, only the values a window needs; the grid:
+    whole FFT chunks. Direct where its multiply-adds for a field are fewer than
+    :data:`DIRECT_MACS_PER_FFT_POINT` times the grid's FFT points for it: fields of a few
+    samples (whose grid chunks cost milliseconds) and bands of few taps. ``None`` (no
+    field length known): the grid.
+    """
+    if field_samples is None:
+        return False
+    n = max(1, int(field_samples))
+    return _field_values(big_l, n) * taps < DIRECT_MACS_PER_FFT_POINT * _fft_points(big_l, taps, n)
+
+
 class MultirateBand:
     """One band of the multi-rate generator: an FIR at ``f_b = f_s / L`` and cubic interpolation.
 
@@ -239,6 +280,11 @@ class MultirateBand:
         FIR length at the band's rate.
     kaiser_beta : float
         Kaiser window parameter of the ``firwin2`` design.
+    field_samples : int, optional
+        Detector samples of the fields the band serves: where direct convolution costs
+        less for such fields (:func:`direct_is_cheaper`), every value is computed that
+        way (:attr:`direct`), else on the FFT grid. Either way a value is computed by
+        the same arithmetic in every window.
     """
 
     def __init__(
@@ -250,6 +296,7 @@ class MultirateBand:
         variance: float,
         n_taps: int,
         kaiser_beta: float,
+        field_samples: int | None = None,
     ) -> None:
         self.lane = lane
         self.upsample = upsample
@@ -265,8 +312,11 @@ class MultirateBand:
         m = n_taps
         from scipy import fft as sfft  # imported where a band is built (not by polyphase runs)
 
-        self.chunk = max(4096, 4 * m)
-        self.nfft = int(sfft.next_fast_len(self.chunk + m - 1, real=True))
+        self.chunk, points = _grid(m)
+        self.nfft = int(sfft.next_fast_len(points, real=True))
+        self.direct = direct_is_cheaper(upsample, m, field_samples)
+        # the direct FIR's matrix: row j multiplies w[k - m + 1 + j] (polyphase_fir's order)
+        self._reversed = np.ascontiguousarray(self.taps[::-1].reshape(m, 1))
         self._spectrum = sfft.rfft(self.taps, self.nfft)
         big_l = upsample
         if big_l > 1:
@@ -291,12 +341,16 @@ class MultirateBand:
         return interp * float(peak_response_squared(self.taps, max(nfft, 16 * self.taps.size)))
 
     def lowrate(self, stream: BlockStream, k0: int, k1: int) -> NDArray[np.float64]:
-        """``u[k0 .. k1-1]``, each value computed in its grid chunk.
+        """``u[k0 .. k1-1]``, each value computed in its grid chunk (or directly).
 
-        The last :data:`CACHED_CHUNKS` chunks computed are kept (keyed by the stream's
+        Direct (:attr:`direct`): each value the compiled fixed-order sum over its taps
+        (:func:`acqsim.physics.vibration.compiled.polyphase_fir`). On the grid: the last :data:`CACHED_CHUNKS` chunks computed are kept (keyed by the stream's
         key, block size and lane, and the chunk): the windows of one field that fall in
         one chunk compute it once.
         """
+        if self.direct:
+            w = stream.normals(k0 - self.taps.size + 1, k1)
+            return polyphase_fir(w, self._reversed)
         from scipy import fft as sfft
 
         c, m = self.chunk, self.taps.size
@@ -322,6 +376,11 @@ class MultirateBand:
         big_l = self.upsample
         if big_l == 1:
             return self.lowrate(stream, n0, n1)
+        if self.direct:
+            # only the rows the window needs, interpolated in the FIR's fixed order
+            q0, q1 = n0 // big_l, (n1 - 1) // big_l + 1
+            direct = polyphase_fir(self.lowrate(stream, q0 - 3, q1), self.weights)
+            return direct[n0 - q0 * big_l : n1 - q0 * big_l]
         r = self.rows
         c0 = (n0 // big_l) // r
         c1 = ((n1 - 1) // big_l) // r + 1
@@ -385,22 +444,29 @@ def band_plan(
     return plan
 
 
-def field_start_points(bandwidth_Hz: float, sample_rate_Hz: float, lowest_Hz: float) -> int:
+def field_start_points(
+    bandwidth_Hz: float, sample_rate_Hz: float, lowest_Hz: float, field_samples: int | None = None
+) -> int:
     """FFT points a field's first jitter window computes, both axes (an estimate).
 
-    Each band computes its grid chunks whole: a window at a field's start needs the
-    chunk before sample 0 too when the band interpolates (``L > 1``, three earlier
+    A band on the grid computes its chunks whole: a window at a field's start needs
+    the chunk before sample 0 too when the band interpolates (``L > 1``, three earlier
     low-rate values), so two chunks a band an axis, each an ``rfft`` and ``irfft`` of
     ``chunk + taps - 1`` points (rounded up to a fast length by the generator), the
-    pair counted as its length. This
-    is the fixed work of a field, whatever its samples: the work estimate counts it.
-    Bands without content are counted too (the plan does not know the PSD).
+    pair counted as its length. This is the fixed work of a field, whatever its
+    samples: the work estimate counts it. A band that convolves directly for fields
+    of ``field_samples`` (:func:`direct_is_cheaper`) counts its field's multiply-adds
+    over :data:`DIRECT_MACS_PER_FFT_POINT` instead. Bands without content are counted
+    too (the plan does not know the PSD).
     """
-    points = 0
+    points = 0.0
     for _top, _upper, _lower, big_l, taps in band_plan(bandwidth_Hz, sample_rate_Hz, lowest_Hz):
-        chunk = max(4096, 4 * taps)
-        points += 2 * (2 if big_l > 1 else 1) * (chunk + taps - 1)
-    return points
+        if field_samples is not None and direct_is_cheaper(big_l, taps, field_samples):
+            macs = _field_values(big_l, max(1, int(field_samples))) * taps
+            points += 2 * macs / DIRECT_MACS_PER_FFT_POINT
+        else:
+            points += 2 * (2 if big_l > 1 else 1) * _grid(taps)[1]
+    return int(math.ceil(points))
 
 
 class MultirateJitter:
@@ -419,6 +485,9 @@ class MultirateJitter:
         :func:`acqsim.physics.vibration.psd.lowest_detail_Hz`).
     kaiser_beta : float
         Kaiser window parameter of the band FIRs.
+    field_samples : int, optional
+        Detector samples of a field, for each band's choice of direct convolution or
+        the FFT grid (:class:`MultirateBand`).
 
     Attributes
     ----------
@@ -445,6 +514,7 @@ class MultirateJitter:
         *,
         lowest_Hz: float,
         kaiser_beta: float,
+        field_samples: int | None = None,
     ) -> None:
         self.std_rad = float(std_rad)
         self.bandwidth_Hz = float(bandwidth_Hz)
@@ -471,7 +541,9 @@ class MultirateJitter:
                 continue  # no content in this band
             amp = np.sqrt(s / s.max())
             var = self.std_rad**2 * power / total
-            self.bands.append(MultirateBand(lane, big_l, fs, amp, var, taps, kaiser_beta))
+            self.bands.append(
+                MultirateBand(lane, big_l, fs, amp, var, taps, kaiser_beta, field_samples)
+            )
         first = self.bands[0]
         self.upsample = first.upsample
         self.low_rate_Hz = first.rate_Hz
