@@ -150,6 +150,7 @@ SIZES = {
     # reduced-scenario trials, profiled trials
     "full": {
         "baseline": 100,
+        "baseline_repeats": 5,  # alternately, best of: 2 were unstable on a slowed machine
         "whole_process": 4000,
         "table1": 200,
         "repeats": 2,
@@ -161,6 +162,7 @@ SIZES = {
     },
     "quick": {
         "baseline": 20,
+        "baseline_repeats": 1,
         "whole_process": 400,
         "table1": 40,
         "repeats": 1,
@@ -172,6 +174,7 @@ SIZES = {
     },
     "smoke": {
         "baseline": 2,
+        "baseline_repeats": 1,
         "whole_process": 4,
         "table1": 4,
         "repeats": 1,
@@ -817,10 +820,10 @@ def main(argv: list[str] | None = None) -> int:
     fvw = step("full vs windowed", lambda: full_vs_windowed(base, n["reduced"]))
     growth = step("cost growth", lambda: cost_growth(base, n["growth"]))
     prof = step("profile", lambda: profile(base, n["profile"]))
-    side = step("baseline 450e9d5", lambda: baseline(n["baseline"], n["repeats"]))
+    side = step("baseline 450e9d5", lambda: baseline(n["baseline"], n["baseline_repeats"]))
     side2 = step(
         "baseline e813c0b",
-        lambda: baseline(n["baseline"], n["repeats"], commit=BASELINE_COMMIT_2),
+        lambda: baseline(n["baseline"], n["baseline_repeats"], commit=BASELINE_COMMIT_2),
     )
     prec = step(
         "precision seeds",

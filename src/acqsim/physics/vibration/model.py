@@ -45,8 +45,18 @@ bit -- and otherwise uses the multi-rate generator:
   samples); each interpolation phase is scaled so that every sample has
   exactly the band's variance, and the band variances sum to ``σ²``.
 * Cost per detector sample: four multiply-adds a band plus the band FIRs at
-  their low rates (by FFT on fixed chunks), a geometric sum over bands: it
-  does not grow as the lowest frequency falls. Memory: the FIRs (at most a few
+  their low rates (by FFT on fixed chunks, or directly, below), a geometric sum
+  over bands: it does not grow as the lowest frequency falls. A band on the FFT
+  grid computes whole chunks (4096 or more low-rate values), so the first window
+  of a field costs a chunk or two a band and an axis whatever the field's length
+  (1.3-10 ms measured, the fixed work that the work estimate counts); a band keeps
+  its last chunks a stream, so a field's later windows do not compute them again.
+  Where the engine's fields need fewer low-rate values than a chunk's FFT is worth
+  (fields of a few samples; bands of few taps at a high ``L``), a band convolves
+  directly instead -- the compiled fixed-order sum over its taps for just the
+  values a window needs, and the same interpolation
+  (:func:`acqsim.physics.vibration.multirate.direct_is_cheaper`; the generator
+  built with ``field_samples``). Memory: the FIRs (at most a few
   thousand taps each), one ``4 x L_b`` interpolation table a band and one
   window's temporaries (:meth:`JitterGenerator.memory_bytes`); tens of MB for
   0.01 Hz at 10 kHz, where the polyphase design needed tens of GB.
@@ -65,10 +75,12 @@ by FFT, so a white number inside a chunk but outside a sample's filter reach
 changes that sample by rounding only (~1e-16 relative): the dependence is
 causal in value, not bit for bit.
 
-Exactness: both generators compute on grids of fixed chunks anchored at
-low-rate index 0, every chunk the same shape, so a sample is computed by the
-same arithmetic whatever window contains it (within one build of NumPy/BLAS
-on one CPU type; across machines values agree to rounding).
+Exactness: the polyphase FIR sums each sample's taps in one fixed order, the
+multi-rate bands compute on grids of fixed chunks anchored at low-rate index 0,
+every chunk the same shape, or (direct) in one fixed order a value, so a sample
+is computed by the same arithmetic whatever window contains it (on one machine;
+across machines values agree to rounding). A direct band and the same band on the
+grid agree to rounding (``tests/test_vibration.py``).
 """
 
 from __future__ import annotations
