@@ -469,3 +469,40 @@ def test_fast_fine_scan_windowed_equals_full_regression() -> None:
     b = run(sc, trials=4, seed=7, sampling="full").trials[cols]
     assert a.equals(b), (a, b)
     assert a["time_s"].iloc[1] == 0.003 and (a["winner"].iloc[2:] == 0).all()
+
+
+def test_acquisition_time_is_the_crossings_own_regression() -> None:
+    """Found by the nightly engine fuzzing: the acquisition time was the clock after the
+    detector's chain of timeouts, whose rounding depends on the pieces evaluated, so
+    windowed and full sampling ended a trial one ulp apart (0x1.e9e1b089a0275p-6 and
+    ...274p-6 s, and the energy with it). It is now the crossing's own time, t0 + n / f_s:
+    windowed = full bit for bit."""
+    from acqsim.runner.run import run
+
+    sc = load_scenario(
+        MEDIUM,
+        {
+            "detector.snr_threshold_dB": 3.0,
+            "detector.snr_window_s": 0.01,
+            "detector.field_detection_probability": 1.0,
+            "detector.snr_averaging": "block",
+            "turbulence.rytov_variance": 0.0,
+            "turbulence.scale": 1.0,
+            "vibration.std_urad": 0.0,
+            "pointing.initial_error_std_mrad": 0.03125,
+            "pointing.redraw_each_field": False,
+            "scan.pattern": "square-spiral",
+            "scan.divergence_urad": 8.0,
+            "scan.spiral_pitch_urad": 31.0,
+            "scan.coverage_factor": 0.125,
+            "scan.fou_mrad": 0.03125,
+            "scan.speed_urad_per_s": 638.8794923962996,
+            "reset.energy_J": 0.0,
+        },
+    )
+    cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
+    a = run(sc, trials=2, seed=7, sampling="windowed").trials[cols]
+    b = run(sc, trials=2, seed=7, sampling="full").trials[cols]
+    assert a.equals(b), (a, b)
+    t = float(a["time_s"].iloc[1])  # acquired in its first field (t0 = 0) at sample 299
+    assert a["fields"].iloc[1] == 1 and t == round(t * 1e4) / 1e4

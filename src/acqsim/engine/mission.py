@@ -160,7 +160,9 @@ def _detector(env: simpy.Environment, lf: LinkField, rec: Recorder, acquired: si
                     rho_rad=lf.rho,
                 )
                 if lf.in_fov and not acquired.triggered:
-                    acquired.succeed(lf)
+                    # the crossing's own time: the clock reached it by a chain of timeouts
+                    # whose rounding depends on the pieces evaluated (windowed or full)
+                    acquired.succeed((lf, t0 + res.crossing / fs))
                 return
     except simpy.Interrupt:
         return
@@ -203,8 +205,11 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
         end = env.timeout(links[0].t_stop)
         yield acquired | end
         t_end = env.now
+        winner: LinkField | None = None
+        if acquired.triggered:
+            got: tuple[LinkField, float] = acquired.value
+            winner, t_end = got
         elapsed = t_end - rec.t0
-        winner: LinkField | None = acquired.value if acquired.triggered else None
         upto = int(math.floor(elapsed * cfg.scenario.sample_rate_Hz + 1e-9))
         for lf, proc in zip(links, procs, strict=True):
             if proc.is_alive:
