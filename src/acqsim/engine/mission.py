@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import simpy
 
@@ -207,8 +207,7 @@ def _mission(env: simpy.Environment, cfg: EngineConfig, trial: int, rec: Recorde
         t_end = env.now
         winner: LinkField | None = None
         if acquired.triggered:
-            got: tuple[LinkField, float] = acquired.value
-            winner, t_end = got
+            winner, t_end = cast(tuple[LinkField, float], acquired.value)
         elapsed = t_end - rec.t0
         upto = int(math.floor(elapsed * cfg.scenario.sample_rate_Hz + 1e-9))
         for lf, proc in zip(links, procs, strict=True):
