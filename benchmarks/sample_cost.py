@@ -34,7 +34,7 @@ from acqsim.streams import BlockStream, stream_key
 
 WINDOW = 200_000  # detector samples per window
 AVERAGE = 10_000  # samples in the moving average (T_stat = 1 s at 10 kHz)
-REPEATS = 15
+REPEATS = 61
 FS = 10_000.0  # Hz
 OMEGA = 25e-6  # rad, beam divergence
 SPEED = 10e-6  # rad/s, scan speed (straight pass past the receiver)
@@ -51,6 +51,9 @@ def median_ns_per_sample(run: Callable[[int], object]) -> float:
 
 
 def main() -> None:
+    from acqsim.runner.shards import tune_allocator
+
+    tuned = tune_allocator()  # as the engine's shards run (no fresh pages a window)
     vib = VibrationModel(10e-6, 100.0, FS)
     turb = TurbulenceModel(0.5, 4.39, 2.56, coherence_time_s=0.01, sample_rate_Hz=FS)
     sx, sy = BlockStream(stream_key(1, 0, 0, 0, 0)), BlockStream(stream_key(1, 0, 0, 0, 1))
@@ -116,6 +119,7 @@ def main() -> None:
             "taps_per_phase": vib.taps_per_phase,
         },
         "turbulence_interval_samples": turb.interval_samples,
+        "allocator_tuned": tuned,
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "python": platform.python_version(),

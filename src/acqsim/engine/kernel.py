@@ -529,7 +529,7 @@ def warm() -> None:
     from acqsim.physics.vibration.compiled import polyphase_fir
 
     x = np.zeros(4)
-    polyphase_fir(x, np.zeros((2, 2)))  # the jitter's FIR (not in _compiled: physics layer)
+    polyphase_fir(x, np.zeros((2, 2)))  # direct multi-rate bands (not in _compiled: physics)
     nodes = (2, 0, np.zeros((2, 4)), (x, x, x, x))
     positions_exponent(0, 4, nodes, (x, x), 0.0, 0.0, 1.0, x)
     offsets_exponent((x, x), (x, x), (0.0, 0.0), 1.0, np.zeros(4))

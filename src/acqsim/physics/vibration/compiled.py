@@ -1,4 +1,4 @@
-"""The polyphase FIR as a compiled loop (numba, loaded on first use).
+"""A polyphase FIR as a compiled loop (numba, loaded on first use).
 
 :func:`polyphase_fir` computes, for low-rate rows ``q = 0 .. nq-1`` and phases
 ``p = 0 .. L-1``,
@@ -14,10 +14,13 @@ the rows start, so a sample has the same value in every window that contains it
 (no fused multiply-add: numba compiles without fast-math). Loop order: per phase,
 a block of taps over all rows (the inner loop runs along ``w`` and vectorises).
 
-Measured against the batched matrix product it replaces (rows of ``M`` numbers
-times the ``M x L`` matrix, on a fixed grid of 16-row chunks): 5.2 against 8.2 ns
-a detector sample an axis at Table 1 (``M`` = 32, ``L`` = 25), in
-``benchmarks/sample_cost.py``'s terms.
+Used by the multi-rate bands that convolve directly
+(:func:`acqsim.physics.vibration.multirate.direct_is_cheaper`: their taps, and the
+cubic interpolation's four weights). Not by the polyphase generator: measured by
+``benchmarks/sample_cost.py`` (allocator tuned as in the engine's shards, Table 1,
+2e5-sample windows, three alternate runs a version), the polyphase FIR through this loop
+cost 10.2-11.2 ns a detector sample for both axes against 8.7-8.9 ns for the batched
+matrix product on 16-row chunks, which it keeps.
 """
 
 from __future__ import annotations

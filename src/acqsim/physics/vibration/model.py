@@ -75,11 +75,11 @@ by FFT, so a white number inside a chunk but outside a sample's filter reach
 changes that sample by rounding only (~1e-16 relative): the dependence is
 causal in value, not bit for bit.
 
-Exactness: the polyphase FIR sums each sample's taps in one fixed order, the
-multi-rate bands compute on grids of fixed chunks anchored at low-rate index 0,
-every chunk the same shape, or (direct) in one fixed order a value, so a sample
-is computed by the same arithmetic whatever window contains it (on one machine;
-across machines values agree to rounding). A direct band and the same band on the
+Exactness: both generators compute on grids of fixed chunks anchored at
+low-rate index 0, every chunk the same shape, or (a direct multi-rate band) in one
+fixed order a value, so a sample is computed by the same arithmetic whatever window
+contains it (within one build of NumPy/BLAS on one CPU type; across machines values
+agree to rounding). A direct band and the same band on the
 grid agree to rounding (``tests/test_vibration.py``).
 """
 

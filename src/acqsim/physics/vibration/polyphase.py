@@ -43,16 +43,16 @@ sharpen the edge: ``M`` = 40 gives 0.26 dB worst in band, ``M`` = 48 gives
 finer than ``f_l / M`` (e.g. a 1/f² rise below 10 Hz) is smoothed: raise
 ``taps_per_phase`` for such PSDs.
 
-Cost per detector sample (two axes, Table 1): the FIR is a compiled loop
-(:func:`acqsim.physics.vibration.compiled.polyphase_fir`, rows of ``M`` low-rate
-numbers against the ``M x L`` polyphase matrix), about 5 ns an axis; the normals
-about 1.5 ns an axis. See ``benchmarks/sample_cost.py``.
+Cost per detector sample (two axes, Table 1): the FIR is a batched matrix
+product (rows of ``M`` low-rate numbers times the ``M x L`` polyphase matrix,
+BLAS), about 4 ns; the normals about 1 ns. See ``benchmarks/sample_cost.py``.
 
-Exactness: every sample is summed in one fixed order over its ``M`` taps
-(:mod:`acqsim.physics.vibration.compiled`), whatever rows the call computes. A
-sample is therefore computed by the same arithmetic whatever window contains it:
-``window(a, b)`` equals ``window(0, N)[a:b]`` bitwise (on one machine; across
-machines values agree to rounding).
+Exactness: the products are computed on a grid of fixed chunks of
+:attr:`PolyphaseJitter.chunk` low-rate rows anchored at low-rate index 0, every
+chunk the same matrix shape. A sample is therefore computed by the same
+arithmetic whatever window contains it: ``window(a, b)`` equals
+``window(0, N)[a:b]`` bitwise (within one build of NumPy/BLAS on one CPU
+type; across machines values agree to rounding).
 """
 
 from __future__ import annotations
@@ -60,9 +60,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
-from acqsim.physics.vibration.compiled import polyphase_fir
 from acqsim.physics.vibration.multirate import firwin2, peak_response_squared, window_range
 from acqsim.physics.vibration.psd import check_psd
 from acqsim.streams import BlockStream
@@ -100,8 +100,11 @@ class PolyphaseJitter:
         Low-rate numbers before ``floor(n / L)`` that sample ``n`` needs (``M - 1``).
     branch_energy_spread : float
         Relative spread of the polyphase branch energies before normalisation.
+    chunk : int
+        Low-rate rows per matrix product (fixes the arithmetic; see module notes).
     """
 
+    chunk = 16
     method = "polyphase"
 
     def __init__(
@@ -182,14 +185,14 @@ class PolyphaseJitter:
         """Estimated peak memory (bytes) for windows of ``samples`` samples.
 
         The taps plus the temporaries of one :meth:`window` call (both axes):
-        the low-rate numbers, the FIR's running sums and its outputs (the rows
-        that cover the window), twice over. Checked against tracemalloc
-        measurements (``tests/test_vibration.py``).
+        the low-rate numbers, the chunks of the fixed grid that cover the
+        window and the outputs. Rounded up from tracemalloc measurements (see
+        ``tests/test_vibration.py``).
         """
         n = max(1, int(samples))
-        big_l, m = self.upsample, self.taps_per_phase
+        big_l, m, c = self.upsample, self.taps_per_phase, self.chunk
         tables = 16 * m * big_l
-        per_axis = 8 * (2 * (n + 2 * big_l) + 2 * (n // big_l + m + 2))
+        per_axis = 8 * (3 * (n + 2 * c * big_l) + 2 * (n // big_l + 2 * c + m))
         return int(tables + 2 * per_axis)
 
     def window(
@@ -202,11 +205,14 @@ class PolyphaseJitter:
         n0, n1 = window_range(n0, n1)
         if n1 == n0 or self.std_rad == 0.0:
             return np.zeros(n1 - n0), np.zeros(n1 - n0)
-        big_l, m = self.upsample, self.taps_per_phase
-        q0, q1 = n0 // big_l, (n1 - 1) // big_l + 1
+        big_l, m, c = self.upsample, self.taps_per_phase, self.chunk
+        c0 = (n0 // big_l) // c
+        c1 = ((n1 - 1) // big_l) // c + 1
+        q0, q1 = c0 * c, c1 * c
         a, b = n0 - q0 * big_l, n1 - q0 * big_l
         out = []
         for stream in (stream_x, stream_y):
             w = stream.normals(q0 - m + 1, q1)
-            out.append(polyphase_fir(w, self._matrix)[a:b])
+            rows = sliding_window_view(w, m).reshape(c1 - c0, c, m)
+            out.append((rows @ self._matrix).reshape(-1)[a:b])
         return out[0], out[1]
