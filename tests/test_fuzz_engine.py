@@ -81,9 +81,9 @@ class Size:
     path_pitches: float = math.inf  # a field's path length over the pitch ...
     path_pieces: float = math.inf  # ... and its smooth pieces, when passes are found on a grid
     # full sampling compared only up to this many fields a trial: every field it runs
-    # draws the jitter of its samples, and a multi-rate band does so a grid chunk at a
-    # time (two 8192-point FFTs an axis for a field of two samples), so a scenario of a
-    # million tiny fields is cheap windowed and hours in full (the nightly run met one)
+    # draws the jitter of its samples, with a fixed work a field under multi-rate jitter
+    # (grid chunks, or a direct band's history of normals: ~1-10 ms), so a scenario of
+    # many tiny fields is cheap windowed and long in full (the nightly run met one)
     full_fields: float = math.inf
 
 
