@@ -64,6 +64,7 @@ from acqsim.scenario.model import (
     scan_path,
     scenario_from_dict,
 )
+from acqsim.scenario.schema import MAX_MAGNITUDE
 from paths import MEDIUM
 
 RAW: dict[str, Any] = tomllib.loads(MEDIUM.read_text(encoding="utf-8"))
@@ -179,8 +180,13 @@ def scenarios(draw: st.DrawFn, low_bands: bool, size: Size) -> Scenario:
     }
     scenario = scenario_from_dict(raw, source="<fuzz>")
     if draw(st.booleans()):  # a fixed transmit power around eq. (7)
-        raw["scan"]["transmit_power_W"] = design_transmit_power(scenario) * draw(_num(0.2, 5.0))
-        scenario = scenario_from_dict(raw, source="<fuzz>")
+        power = design_transmit_power(scenario) * draw(_num(0.2, 5.0))
+        # eq. (7) grows as exp(2 (tau d)^2 / omega^2): with tau d well outside the beam it
+        # passes the schema's largest magnitude, and such a fixed power is not a valid key
+        # (the nightly run drew 3.6e30 W); eq. (7)'s own power is kept then
+        if power <= MAX_MAGNITUDE:
+            raw["scan"]["transmit_power_W"] = power
+            scenario = scenario_from_dict(raw, source="<fuzz>")
     return sized(scenario, raw, size)
 
 
