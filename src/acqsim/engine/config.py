@@ -30,6 +30,11 @@ __all__ = ["SAMPLING_MODES", "EngineConfig"]
 SAMPLING_MODES = ("windowed", "full")
 
 
+def field_sample_count(duration_s: float, sample_rate_Hz: float) -> int:
+    """Detector samples of a field of ``duration_s`` (samples 0 .. floor(T f_s))."""
+    return int(math.floor(duration_s * sample_rate_Hz)) + 1
+
+
 @dataclass(frozen=True)
 class EngineConfig:
     """Everything a trial needs, derived once from a scenario (SI).
@@ -125,7 +130,7 @@ class EngineConfig:
             psd = from_psd_file(scenario.psd_file)
         path = scan_path(scenario)
         t_field = path.duration
-        field_samples = int(math.floor(t_field * fs)) + 1
+        field_samples = field_sample_count(t_field, fs)
         vib = VibrationModel(
             scenario.vibration_std,
             scenario.vibration_bandwidth_Hz,

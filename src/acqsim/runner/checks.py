@@ -38,8 +38,9 @@ What is checked:
   :data:`MAX_FIELD_S`, or more than :data:`MAX_TRIAL_SAMPLES` expected detector samples a
   trial -- the expected fields (1 / P_S, at most the engine's cap) times a field's
   samples (windowed: the stretches within the skip radius) plus its fixed work (a
-  multi-rate jitter band computes whole grid chunks at a field's start, counted as
-  :data:`SAMPLES_PER_FFT_POINT` a point) -- is refused in one line, unless forced.
+  multi-rate jitter band computes whole grid chunks at a field's start, or convolves
+  directly where that is cheaper, counted as :data:`SAMPLES_PER_FFT_POINT` a point)
+  -- is refused in one line, unless forced.
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ BASE_BYTES = 400 * 1024**2  # interpreter, NumPy, SciPy, pandas, pyarrow (RSS)
 NS_PER_SAMPLE = 60.0  # full sampling, measured on the Table-1 detector
 #: Detector samples' worth of work of one FFT point of a field's first jitter window
 #: (multi-rate bands; measured 63-76 ns a point for two-sample windows against 65 ns a
-#: detector sample on one machine, tests/test_work_estimate.py counts the points).
+#: detector sample on one machine; tests/test_vibration.py counts the points).
 SAMPLES_PER_FFT_POINT = 1.0
 
 
@@ -349,12 +350,12 @@ class WorkEstimate:
     field_start_samples: float = 0.0
 
 
-def _field_start_samples(scenario: Scenario, field_s: float) -> float:
-    """A link's fixed work a field of ``field_s`` seconds (detector samples' worth; see
-    :class:`WorkEstimate`)."""
+def _field_start_samples(scenario: Scenario, field_samples: int | None) -> float:
+    """A link's fixed work a field of ``field_samples`` detector samples (None: unknown)
+    in detector samples' worth (see :class:`WorkEstimate`)."""
     from acqsim.physics.vibration.model import field_start_points
 
-    if scenario.vibration_std == 0.0 or not math.isfinite(field_s):
+    if scenario.vibration_std == 0.0 or field_samples is None:
         return 0.0
     try:
         psd = None if scenario.psd_file is None else from_psd_file(scenario.psd_file)
@@ -363,7 +364,7 @@ def _field_start_samples(scenario: Scenario, field_s: float) -> float:
             scenario.vibration_bandwidth_Hz,
             scenario.sample_rate_Hz,
             psd,
-            field_samples=int(math.floor(field_s * scenario.sample_rate_Hz)) + 1,
+            field_samples=field_samples,
         )
     except (OSError, ValueError, UnicodeDecodeError, ArithmeticError):
         return 0.0  # the engine's input check reports an unreadable PSD or a bad band
@@ -379,7 +380,7 @@ def work_estimate(
     (:class:`acqsim.engine.config.EngineConfig`, a few tenths of a second) only when the
     full-sampling bound is above :data:`MAX_TRIAL_SAMPLES`, else the full bound is returned.
     """
-    from acqsim.engine.config import EngineConfig
+    from acqsim.engine.config import EngineConfig, field_sample_count
     from acqsim.theory import model_point
 
     try:
@@ -414,7 +415,8 @@ def work_estimate(
         stretches = 2.0 * r / d + 1.0
         near = math.pi * r * r / (d * v) + stretches * scenario.snr_window_s
         per_field = min(full, links * fs * near)
-    start = links * _field_start_samples(scenario, field_s)
+    samples = field_sample_count(field_s, fs) if math.isfinite(full) else None
+    start = links * _field_start_samples(scenario, samples)
     return WorkEstimate(field_s, fields, per_field, fields * (per_field + start), start)
 
 

@@ -13,8 +13,9 @@ every object of NumPy, SciPy, pandas, numba and the engine once more, while it s
 holds the run's standard output open: a pipe reading the run's output (``acqsim run
 ... | jq``, a benchmark's captured output) waited for it (measured on a loaded 2-core
 machine: the pipe's end came 0.38-0.41 s after the process that started a 200-trial
-run had ended; 0.09-0.11 s with the freeze). The workers forked from the server share the frozen objects
-(they are never collected, as module objects are not) and end without a shut-down.
+run had ended; 0.09-0.11 s with the freeze). The workers forked from the server share
+the frozen objects (they are never collected, as module objects are not) and end
+without a shut-down.
 """
 
 from __future__ import annotations

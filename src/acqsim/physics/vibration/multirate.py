@@ -316,7 +316,9 @@ class MultirateBand:
         self.nfft = int(sfft.next_fast_len(points, real=True))
         self.direct = direct_is_cheaper(upsample, m, field_samples)
         # the direct FIR's matrix: row j multiplies w[k - m + 1 + j] (polyphase_fir's order)
-        self._reversed = np.ascontiguousarray(self.taps[::-1].reshape(m, 1))
+        self._reversed = (
+            np.ascontiguousarray(self.taps[::-1].reshape(m, 1)) if self.direct else None
+        )
         self._spectrum = sfft.rfft(self.taps, self.nfft)
         big_l = upsample
         if big_l > 1:
@@ -344,11 +346,12 @@ class MultirateBand:
         """``u[k0 .. k1-1]``, each value computed in its grid chunk (or directly).
 
         Direct (:attr:`direct`): each value the compiled fixed-order sum over its taps
-        (:func:`acqsim.physics.vibration.compiled.polyphase_fir`). On the grid: the last :data:`CACHED_CHUNKS` chunks computed are kept (keyed by the stream's
-        key, block size and lane, and the chunk): the windows of one field that fall in
-        one chunk compute it once.
+        (:func:`acqsim.physics.vibration.compiled.polyphase_fir`). On the grid: the last
+        :data:`CACHED_CHUNKS` chunks computed are kept (keyed by the stream's key, block
+        size and lane, and the chunk): the windows of one field that fall in one chunk
+        compute it once.
         """
-        if self.direct:
+        if self._reversed is not None:  # direct
             w = stream.normals(k0 - self.taps.size + 1, k1)
             return polyphase_fir(w, self._reversed)
         from scipy import fft as sfft
@@ -465,7 +468,7 @@ def field_start_points(
             macs = _field_values(big_l, max(1, int(field_samples))) * taps
             points += 2 * macs / DIRECT_MACS_PER_FFT_POINT
         else:
-            points += 2 * (2 if big_l > 1 else 1) * _grid(taps)[1]
+            points += 2 * _fft_points(big_l, taps, 1)  # a field's first window, two axes
     return int(math.ceil(points))
 
 
