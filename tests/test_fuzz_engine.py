@@ -79,6 +79,12 @@ class Size:
     trial_samples: float = math.inf  # a trial's expected samples (windowed)
     field_samples: float = math.inf  # a field's samples (windowed, every link)
     field_cap: int | None = None  # the most fields a trial may run (by its time limit)
+    # ... and the most samples: the time limit also stops a trial after this many samples'
+    # worth (fields + their fixed work). The expected field count (1 / P_S of the closed
+    # form) fails where eps spreads the window's SNR below the threshold: the nightly run
+    # met a dual-scan Lissajous at eps = 50 estimated at 1.8 fields that ran toward the
+    # engine's 10,000-field cap (0.3 s a field, ~50 min a trial)
+    sample_cap: float = math.inf
     path_pitches: float = math.inf  # a field's path length over the pitch ...
     path_pieces: float = math.inf  # ... and its smooth pieces, when passes are found on a grid
     # full sampling compared only up to this many fields a trial: every field it runs
@@ -89,7 +95,7 @@ class Size:
 
 
 CI_SIZE = Size(full_samples=3e5, field_samples=3e4, field_cap=30, path_pitches=300, path_pieces=200)
-NIGHTLY_SIZE = Size(full_samples=1.5e6, trial_samples=3e6, full_fields=2000)
+NIGHTLY_SIZE = Size(full_samples=1.5e6, trial_samples=3e6, full_fields=2000, sample_cap=3e7)
 
 
 def _rss(field: str) -> int:
@@ -192,7 +198,8 @@ def scenarios(draw: st.DrawFn, low_bands: bool, size: Size) -> Scenario:
 
 def sized(scenario: Scenario, raw: dict[str, Any], size: Size) -> Scenario:
     """``scenario`` within ``size`` (a draw beyond it is refused: hypothesis draws again),
-    its time limit set or shortened to ``size.field_cap`` fields and resets."""
+    its time limit set or shortened to ``size.field_cap`` fields and resets, and to the
+    fields of ``size.sample_cap`` samples."""
     w = work_estimate(scenario, "windowed")
     assume(w.samples_per_trial < size.trial_samples and w.samples_per_field <= size.field_samples)
     if scenario.pattern == "lissajous" or any(scenario.drift):
@@ -200,8 +207,12 @@ def sized(scenario: Scenario, raw: dict[str, Any], size: Size) -> Scenario:
         pieces = scan_path(scenario).smooth_pieces().size - 1
         pitches = scenario.speed * w.field_s / scenario.pitch
         assume(pieces <= size.path_pieces and pitches <= size.path_pitches)
-    if size.field_cap is not None:
-        limit = size.field_cap * (w.field_s + scenario.reset_duration_s)
+    cap = math.inf if size.field_cap is None else size.field_cap
+    per_field = w.samples_per_field + w.field_start_samples
+    if per_field > 0 and math.isfinite(size.sample_cap):
+        cap = min(cap, max(1.0, math.floor(size.sample_cap / per_field)))
+    if math.isfinite(cap):
+        limit = cap * (w.field_s + scenario.reset_duration_s)
         if scenario.time_limit_s is None or scenario.time_limit_s > limit:
             raw["mission"]["time_limit_s"] = float(f"{limit:.6g}")
             scenario = scenario_from_dict(raw, source="<fuzz>")
