@@ -20,6 +20,8 @@ Layers:
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from pathlib import Path
 from typing import Any
@@ -30,14 +32,17 @@ import pytest
 from acqsim.analysis.cv.companion import CompanionModel, Companions, companion_controls
 from acqsim.analysis.cv.estimator import (
     calibrated_cv_estimate,
+    continuations,
     cv_estimate,
     mismatch_law,
+    model_correction,
     paired_difference,
 )
 from acqsim.engine.config import EngineConfig
 from acqsim.engine.mission import simulate_trial
 from acqsim.io.events import EventRecorder
 from acqsim.scenario.model import Scenario, design_transmit_power, load_scenario, scenario_from_dict
+from acqsim.streams import fov_draw
 from acqsim.theory import model_point
 from paths import MEDIUM
 
@@ -270,6 +275,59 @@ def _simulate(
 
 
 @pytest.mark.parametrize("mode", ["scan-stare", "dual-scan"])
+def test_continuations_are_the_companions_next_success(mode: str) -> None:
+    """A continuation from field s is the companion searched from field s on: the
+    first success at or after s among the field-by-field outcomes of the same draws."""
+    m = model_of(load_scenario(MEDIUM, {"mission.mode": mode}), seed=9)
+    trials = np.arange(40)
+    start = np.arange(40) % 5
+    cont = companion_controls(m, trials, start=start)
+    for t, s0, j, x in zip(trials, start, cont.failed, cont.scan_time_s, strict=True):
+        fld = int(s0)
+        while True:
+            ok, times = m.link_success(
+                np.array([m.draw(int(t), fld, k)[0] for k in m.links]),
+                np.array([m.draw(int(t), fld, k)[1] for k in m.links]),
+                np.array([fov_draw(m.seed, int(t), fld, k, m.p_v) for k in m.links]),
+            )
+            if ok.any():
+                break
+            fld += 1
+        assert (j, x) == (fld - s0, float(times[ok].min()))
+
+
+@pytest.mark.parametrize(("control", "radius"), [(0.5, 0.4), (0.4, 0.5)])
+def test_continuation_correction_on_a_companion_of_another_radius(
+    control: float, radius: float
+) -> None:
+    """The correction's mean is zero, on a 'simulation' whose mean is known exactly: the
+    companion of another radius (coverage ``radius`` against the control's, on the
+    same draws: it misses the control's passes between the radii, or finds receivers
+    the control misses, with the field structure of a real mismatch).
+    4000 trials: the corrected controlled mean within 3 of its standard errors of the
+    other companion's exact mean, the correction's mean within 4 standard errors of 0,
+    and the corrected interval narrower than the uncorrected one."""
+    sc = load_scenario(MEDIUM)
+    m = dataclasses.replace(model_of(sc, seed=4), coverage=control)
+    sim = dataclasses.replace(m, coverage=radius)
+    trials = np.arange(4000)
+    comp, other = companion_controls(m, trials), companion_controls(sim, trials)
+    y = sim.companion_energy_J(other.failed, other.scan_time_s)
+    fields = other.failed + 1.0
+    fix = model_correction(m, "energy_J", fields, comp)
+    shift = fields - 1.0 - comp.failed
+    assert (shift != 0).sum() > 100  # a few hundred mismatches, all of one kind
+    assert (shift >= 0).all() if radius < control else (shift <= 0).all()
+    assert abs(fix.mean()) < 4 * fix.std() / math.sqrt(fix.size)
+    law = mismatch_law(m, "energy_J", fields, comp, continued=True)
+    est = calibrated_cv_estimate(y, comp.matrix, m.means, [law], fix)
+    target = sim.mean_companion_energy_J
+    assert abs(est.cv_mean - target) <= 3 * est.cv_sem, (est, target)
+    raw = calibrated_cv_estimate(y, comp.matrix, m.means, [mismatch_law(m, "energy_J", fields, comp)])
+    assert est.cv_sem < raw.cv_sem, (est, raw)
+
+
+@pytest.mark.parametrize("mode", ["scan-stare", "dual-scan"])
 def test_sharp_limit_controlled_mean_against_closed_form(mode: str) -> None:
     """300 sharp-limit trials: E_M (E~_M) within 3 cv_sem + 0.5 % (the closed forms'
     own allowance in this limit, see test_sim_vs_theory), and a variance reduction > 25."""
@@ -298,21 +356,31 @@ def coverage(
     y, comp, m = _simulate(sc, seed, reps * n, workers)
     fields = y.pop("fields")
     out: dict[str, float] = {"mismatch_rate": float(np.mean(fields - 1 != comp.failed))}
+    cont = continuations(m, fields, comp)
+    correction = {k: model_correction(m, k, fields, comp, cont) for k in y}
     for key, values in y.items():
         pooled = cv_estimate(values, comp.matrix, m.means)
         joint = math.hypot(pooled.sem, pooled.cv_sem)
         assert abs(pooled.cv_mean - pooled.mean) <= 3 * joint, (key, pooled)
-        hits = plain = 0
+        # the continuation correction has mean zero: the corrected pooled mean agrees too
+        fixed = cv_estimate(values - correction[key], comp.matrix, m.means)
+        assert abs(fixed.cv_mean - pooled.mean) <= 3 * math.hypot(pooled.sem, fixed.cv_sem)
+        hits = plain = raw = 0
         for r in range(reps):
             s = slice(r * n, (r + 1) * n)
             sub = Companions(comp.trials[s], comp.failed[s], comp.scan_time_s[s])
-            law = mismatch_law(m, key, fields[s], sub)
-            est = calibrated_cv_estimate(values[s], sub.matrix, m.means, [law])
+            law = mismatch_law(m, key, fields[s], sub, continued=True)
+            fix = correction[key][s]
+            est = calibrated_cv_estimate(values[s], sub.matrix, m.means, [law], fix)
             hits += est.cv_ci95[0] <= pooled.cv_mean <= est.cv_ci95[1]
+            law0 = mismatch_law(m, key, fields[s], sub)
+            est0 = calibrated_cv_estimate(values[s], sub.matrix, m.means, [law0])
+            raw += est0.cv_ci95[0] <= pooled.cv_mean <= est0.cv_ci95[1]
             reg = cv_estimate(values[s], sub.matrix, m.means)
             plain += reg.cv_ci95[0] <= pooled.cv_mean <= reg.cv_ci95[1]
         out[key] = hits / reps
         out[key + "_regression"] = plain / reps
+        out[key + "_uncorrected"] = raw / reps  # the calibrated interval without continuations
         out[key + "_vr"] = pooled.variance_reduction
     return out
 

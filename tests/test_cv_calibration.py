@@ -26,6 +26,7 @@ from scipy import stats
 from acqsim.analysis.cv.estimator import (
     MismatchLaw,
     calibrated_cv_estimate,
+    continuation_correction,
     cv_estimate,
     jeffreys_interval,
     paired_difference,
@@ -67,9 +68,39 @@ class Mixture:
         y = CYCLE * js + RATE * xs + rng.normal(0, SIGMA, n)
         return y, np.column_stack([j.astype(float), x]), js + 1.0, xs
 
-    def law(self, controls: np.ndarray, fields: np.ndarray, sign: float = 1.0) -> MismatchLaw:
+    def law(
+        self, controls: np.ndarray, fields: np.ndarray, sign: float = 1.0, continued: bool = False
+    ) -> MismatchLaw:
         x = RATE * controls[:, 1]
-        return MismatchLaw(fields - 1 - controls[:, 0], CYCLE, self.p, float(x.var(ddof=1)), sign)
+        shift = fields - 1 - controls[:, 0]
+        return MismatchLaw(shift, CYCLE, self.p, float(x.var(ddof=1)), sign, continued)
+
+    def draw_continued(
+        self, rng: np.random.Generator, n: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`draw` with the companion's scan time drawn for every field (the
+        simulation's X is the companion's wherever it succeeds in a field the companion
+        succeeds in: the same pass), and each trial's continuation correction
+        (:func:`continuation_correction`): (values, controls, fields, correction)."""
+        comp = rng.random((n, FIELDS)) < self.p
+        u = rng.random((n, FIELDS))
+        sim = np.where(comp, u >= self.eps_more, u < self.eps_fewer)
+        comp[:, -1] = sim[:, -1] = True
+        xall = rng.uniform(0, 1, (n, FIELDS))
+        rows = np.arange(n)
+        j, js = comp.argmax(axis=1), sim.argmax(axis=1)
+        x = xall[rows, j]
+        xs = np.where(comp[rows, js], xall[rows, js], rng.uniform(0, 1, n))
+        y = CYCLE * js + RATE * xs + rng.normal(0, SIGMA, n)
+        # the companion's next success after j (s > 0) or its remainder after js (s < 0)
+        later = comp & (np.arange(FIELDS) > j[:, None])
+        later[:, -1] = True
+        j2 = later.argmax(axis=1)
+        more = js > j
+        failed = np.where(more, j2 - j - 1, j - js - 1).astype(float)
+        time = np.where(more, xall[rows, j2], x)
+        fix = continuation_correction(js - j, failed, time, CYCLE, RATE, self.means)
+        return y, np.column_stack([j.astype(float), x]), js + 1.0, fix
 
 
 def coverage(mix: Mixture, n: int, reps: int, seed: int) -> dict[str, float]:
@@ -84,11 +115,67 @@ def coverage(mix: Mixture, n: int, reps: int, seed: int) -> dict[str, float]:
     return {k: v / reps for k, v in hits.items()}
 
 
+def continued_coverage(mix: Mixture, n: int, reps: int, seed: int) -> dict[str, float]:
+    """Coverage of the calibrated interval with and without the continuation
+    correction on the same replications, and their mean half-widths."""
+    rng = np.random.default_rng(seed)
+    hits = {"continued": 0, "uncorrected": 0}
+    width = {"continued": 0.0, "uncorrected": 0.0}
+    for _ in range(reps):
+        y, c, f, fix = mix.draw_continued(rng, n)
+        for kind, law, corr in (
+            ("continued", mix.law(c, f, continued=True), fix),
+            ("uncorrected", mix.law(c, f), None),
+        ):
+            est = calibrated_cv_estimate(y, c, mix.means, [law], corr)
+            hits[kind] += est.cv_ci95[0] <= mix.mean <= est.cv_ci95[1]
+            width[kind] += (est.cv_ci95[1] - est.cv_ci95[0]) / 2 / reps
+    return {**{k: v / reps for k, v in hits.items()}, **{k + "_half": v for k, v in width.items()}}
+
+
 def test_mixture_mean_is_the_closed_form() -> None:
     """The generator against its own closed form (4 standard errors, 2e5 trials)."""
     mix = Mixture(eps_more=0.11)
     y = mix.draw(np.random.default_rng(0), 200_000)[0]
     assert abs(y.mean() - mix.mean) < 4 * y.std() / math.sqrt(y.size)
+
+
+def test_continuation_correction_has_mean_zero() -> None:
+    """The corrected values keep the mean: over 2e5 trials with 11 % of companion
+    successes missed and 0.4 % of failures found, the correction's mean is within 4
+    standard errors of 0, and the corrected values' mean within 4 of the closed form.
+    Mismatch trials' values spread far less once corrected (their geometric wait is
+    replaced by its mean): their variance about the fit drops by more than half."""
+    mix = Mixture(eps_more=0.11, eps_fewer=0.004)
+    y, c, f, fix = mix.draw_continued(np.random.default_rng(21), 200_000)
+    assert abs(fix.mean()) < 4 * fix.std() / math.sqrt(fix.size)
+    z = y - fix
+    assert abs(z.mean() - mix.mean) < 4 * z.std() / math.sqrt(z.size)
+    odd = f - 1 != c[:, 0]
+    fit = cv_estimate(y, c, mix.means)
+    base = fit.cv_mean + (c - mix.means) @ np.array(fit.beta)
+    fitc = cv_estimate(z, c, mix.means)
+    basec = fitc.cv_mean + (c - mix.means) @ np.array(fitc.beta)
+    assert np.var(z[odd] - basec[odd]) < 0.5 * np.var(y[odd] - base[odd])
+
+
+def test_continued_interval_calibrated_where_mismatches_are_common() -> None:
+    """11 mismatches a replication of 100, 1000 replications: the corrected interval
+    covers in [93, 97] % (+-2.9 SE of 95 %) and is narrower on average than the
+    uncorrected one."""
+    cov = continued_coverage(Mixture(eps_more=0.11, eps_fewer=0.004), 100, 1000, seed=31)
+    assert 0.93 <= cov["continued"] <= 0.97, cov
+    assert cov["continued_half"] < cov["uncorrected_half"], cov
+
+
+def test_continued_interval_where_mismatches_are_rare() -> None:
+    """Table-1-like rates, 1000 replications of 200: the corrected interval covers at
+    least 93 % (1.8 SE below 95 % at the 0.69 % binomial SE) and is narrower on average
+    than the uncorrected one (its geometric spread of sizes gone, only the count's
+    uncertainty and the in-field part left)."""
+    cov = continued_coverage(Mixture(), 200, 1000, seed=32)
+    assert cov["continued"] >= 0.93, cov
+    assert cov["continued_half"] < cov["uncorrected_half"], cov
 
 
 def test_calibrated_where_mismatches_are_common() -> None:

@@ -572,7 +572,10 @@ class Companions:
 
 
 def companion_controls(
-    model: CompanionModel, trials: ArrayLike, max_fields: int = 100_000
+    model: CompanionModel,
+    trials: ArrayLike,
+    max_fields: int = 100_000,
+    start: ArrayLike | None = None,
 ) -> Companions:
     """Regenerate each trial's draws field after field until the companion succeeds.
 
@@ -581,31 +584,49 @@ def companion_controls(
     :func:`acqsim.streams.fov_draw` with the run's seed, so they are the
     engine's for every field it reached, and the ones it would have made beyond.
     They are made a field at a time for all the trials still without a success
-    (:mod:`acqsim.analysis.cv.draws`, the same values), and the spiral's rule is
-    evaluated on all of them at once.
+    (:mod:`acqsim.analysis.cv.draws`, the same values), and the rule is evaluated on
+    all of them at once.
+
+    ``start`` (one field index a trial, default 0) begins the search at that field:
+    ``failed`` then counts the fields from ``start`` before the success (the
+    companion's *continuation*: fields are drawn independently, so from any field
+    fixed before it is reached the continuation has the law of (J, X) itself).
     """
     if not model.available:
         raise ValueError(f"no companion: {model.unavailable_reason}")
-    idx = np.asarray(trials, dtype=np.int64)
-    if model.on_path:
-        return _path_controls(model, idx, max_fields)
+    idx = np.asarray(trials, dtype=np.int64).reshape(-1)
+    first = np.zeros(idx.size, dtype=np.int64) if start is None else np.asarray(start)
+    first = first.astype(np.int64).reshape(-1)
+    if first.shape != idx.shape or (first < 0).any():
+        raise ValueError("companion_controls: one start field >= 0 a trial")
+    outcome = _path_outcome if model.on_path else _spiral_outcome
     failed = np.zeros(idx.size)
     times = np.zeros(idx.size)
     todo = np.arange(idx.size)  # positions in idx of the trials without a success yet
-    for fld in range(max_fields):
+    for step in range(max_fields):
         if todo.size == 0:
             break
-        ok, t = _field_outcomes(model, idx[todo], fld)
-        won = ok.any(axis=1)
-        first = np.where(ok, t, np.inf).min(axis=1)  # the earliest successful link's time
-        failed[todo[won]] = fld
-        times[todo[won]] = first[won]
+        best = np.full(todo.size, math.inf)
+        fld = first[todo] + step
+        for f in np.unique(fld).tolist():
+            sel = np.flatnonzero(fld == f)
+            best[sel] = outcome(model, idx[todo[sel]], int(f))
+        won = best < math.inf
+        failed[todo[won]] = step
+        times[todo[won]] = best[won]
         todo = todo[~won]
     else:  # pragma: no cover - P(J >= 1e5) is negligible for any usable scenario
         if todo.size:
             trial = int(idx[todo[0]])
             raise RuntimeError(f"trial {trial}: no companion success in {max_fields} fields")
     return Companions(idx, failed, times)
+
+
+def _spiral_outcome(model: CompanionModel, trials: NDArray[np.int64], fld: int) -> NDArray[np.float64]:
+    """The earliest successful link's scan time in field ``fld`` of each trial (inf: none)."""
+    ok, t = _field_outcomes(model, trials, fld)
+    out: NDArray[np.float64] = np.where(ok, t, np.inf).min(axis=1)
+    return out
 
 
 def _field_outcomes(
@@ -621,30 +642,16 @@ def _field_outcomes(
     return model.link_success(rho, theta, fov)
 
 
-def _path_controls(model: CompanionModel, idx: NDArray[np.int64], max_fields: int) -> Companions:
-    """:func:`companion_controls` on the scan path: a link's outcome is
+def _path_outcome(model: CompanionModel, trials: NDArray[np.int64], fld: int) -> NDArray[np.float64]:
+    """:func:`_spiral_outcome` on the scan path: a link's outcome is
     :meth:`CompanionModel.path_link` of its draws."""
-    failed = np.zeros(idx.size)
-    times = np.zeros(idx.size)
-    todo = np.arange(idx.size)
-    for fld in range(max_fields):
-        if todo.size == 0:
-            break
-        best = np.full(todo.size, math.inf)
-        for link in model.links:
-            rho, theta = pointing_draws(model.seed, idx[todo], fld, link, *model.pointing)
-            fov = fov_draws(model.seed, idx[todo], fld, link, model.p_v)
-            draws = zip(rho.tolist(), theta.tolist(), fov.tolist(), strict=True)
-            for i, (r, th, f) in enumerate(draws):
-                ok, t = model.path_link(r, th, f)
-                if ok:
-                    best[i] = min(best[i], t)
-        won = best < math.inf
-        failed[todo[won]] = fld
-        times[todo[won]] = best[won]
-        todo = todo[~won]
-    else:  # pragma: no cover - P(J >= 1e5) is negligible for any usable scenario
-        if todo.size:
-            trial = int(idx[todo[0]])
-            raise RuntimeError(f"trial {trial}: no companion success in {max_fields} fields")
-    return Companions(idx, failed, times)
+    best = np.full(trials.size, math.inf)
+    for link in model.links:
+        rho, theta = pointing_draws(model.seed, trials, fld, link, *model.pointing)
+        fov = fov_draws(model.seed, trials, fld, link, model.p_v)
+        draws = zip(rho.tolist(), theta.tolist(), fov.tolist(), strict=True)
+        for i, (r, th, f) in enumerate(draws):
+            ok, t = model.path_link(r, th, f)
+            if ok:
+                best[i] = min(best[i], t)
+    return best

@@ -24,6 +24,9 @@ __all__ = [
     "CVEstimate",
     "MismatchLaw",
     "calibrated_cv_estimate",
+    "continuation_correction",
+    "continuations",
+    "model_correction",
     "cv_estimate",
     "cv_fields",
     "jeffreys_interval",
@@ -224,6 +227,10 @@ class MismatchLaw:
         the success field): a mismatch replaces it by an independent one.
     sign : float
         +1, or -1 for the subtracted run of a paired difference.
+    continued : bool
+        The values are corrected by :func:`continuation_correction`: a mismatch's
+        geometric number of fields is replaced by its exact mean, and only the in-field
+        part (and the simulation's further mismatches) is left of its size's variance.
     """
 
     shift: NDArray[np.float64]
@@ -231,6 +238,7 @@ class MismatchLaw:
     p_field: float
     in_field_var: float = 0.0
     sign: float = 1.0
+    continued: bool = False
 
     def processes(self) -> list[tuple[float, int, float, float]]:
         """(effect sign, count, mean size, size variance) of the two kinds of mismatch.
@@ -242,16 +250,28 @@ class MismatchLaw:
         where the simulation found the receiver in a field the companion missed waits
         for the companion's (1/p). Geometric on {1, 2, ...}: mean 1/p, variance
         (1 - p)/p^2; the in-field part adds twice its variance.
+
+        Continued values (the correction (:func:`model_correction`)) keep the mean sizes; their sizes
+        vary by the in-field part once (the success field's scan cost against its
+        exact mean) and, where the simulation misses again (s > 0), by those further
+        misses: each of the simulation's extra misses a field of success costs a
+        geometric number of fields, and their mean count delta = 1/p_s - 1/p per
+        trial gives a second moment delta (2 - p)/p fields^2.
         """
         sh = np.asarray(self.shift, dtype=float)
-        inv_p = 1.0 / self.p_field
+        p = self.p_field
+        inv_p = 1.0 / p
         inv_ps = max(1.0, inv_p + float(sh.mean())) if sh.size else inv_p
         out = []
         for effect, count, inv in (
             (self.sign, int((sh > 0).sum()), inv_ps),
             (-self.sign, int((sh < 0).sum()), inv_p),
         ):
-            var = self.cycle**2 * (inv * inv - inv) + 2.0 * self.in_field_var
+            if self.continued:
+                delta = max(inv - inv_p, 0.0)
+                var = self.cycle**2 * delta * (2.0 - p) * inv_p + self.in_field_var
+            else:
+                var = self.cycle**2 * (inv * inv - inv) + 2.0 * self.in_field_var
             out.append((effect, count, self.cycle * inv, var))
         return out
 
@@ -280,8 +300,13 @@ def calibrated_cv_estimate(
     controls: ArrayLike,
     means: ArrayLike,
     laws: Sequence[MismatchLaw],
+    correction: ArrayLike | None = None,
 ) -> CVEstimate:
     """The regression control-variate estimate with the interval ``run`` reports.
+
+    ``correction`` (one a trial, mean zero: :func:`continuation_correction`) is taken
+    from the values before the fit; the plain mean and standard error stay those of
+    ``values``.
 
     The estimate is :func:`cv_estimate`'s alpha-hat. Its error is sum_i h_i e_i (h the
     intercept's influence, sum 1); the residual e is a mixture, and the interval treats
@@ -306,9 +331,13 @@ def calibrated_cv_estimate(
     n pi (1 - pi) is what makes it the centred one); with none it keeps the width
     a rate of 2.51 mismatches in n trials would need.
     """
-    fit = _Fit.of(values, controls, means)
+    y = np.asarray(values, dtype=float)
+    plain = _Fit.of(y, controls, means).nan
+    if correction is not None:
+        y = y - np.asarray(correction, dtype=float)
+    fit = _Fit.of(y, controls, means)
     if not fit.ok:
-        return fit.nan
+        return plain
     n, q = fit.n, fit.q
     agree = np.ones(n, dtype=bool)
     for law in laws:
@@ -333,9 +362,8 @@ def calibrated_cv_estimate(
     a = fit.alpha
     ci = (a - math.sqrt(down), a + math.sqrt(up))
     sem = (ci[1] - ci[0]) / (2.0 * _Z95)
-    est = fit.nan
     return CVEstimate(
-        n, est.mean, est.sem, a, sem, ci, fit.correlation, fit.beta, (counts[0], counts[1])
+        n, plain.mean, plain.sem, a, sem, ci, fit.correlation, fit.beta, (counts[0], counts[1])
     )
 
 
@@ -345,14 +373,93 @@ def mismatch_law(
     fields: ArrayLike,
     companions: Companions,
     sign: float = 1.0,
+    continued: bool = False,
 ) -> MismatchLaw:
     """The :class:`MismatchLaw` of a run's trials (``fields``: simulated fields a trial,
-    aligned with ``companions``) for ``energy_J`` or ``time_s``."""
+    aligned with ``companions``) for ``energy_J`` or ``time_s`` (``continued``: of
+    values corrected by :func:`model_correction`)."""
     f = np.asarray(fields, dtype=float)
     shift = f - 1.0 - np.asarray(companions.failed, dtype=float)
     x = model.scan_rate(quantity) * np.asarray(companions.scan_time_s, dtype=float)
     var = float(x.var(ddof=1)) if x.size > 1 else 0.0
-    return MismatchLaw(shift, model.field_cycle(quantity), model.p_field, var, sign)
+    return MismatchLaw(shift, model.field_cycle(quantity), model.p_field, var, sign, continued)
+
+
+def continuations(model: CompanionModel, fields: ArrayLike, companions: Companions) -> Companions:
+    """The companion's continuation past each mismatch (zeros where the trial agrees).
+
+    A trial whose simulation ran more fields than the companion's ``J + 1`` (shift
+    s > 0) gets the companion's search from field ``J + 1`` on (its *next* success:
+    failures J' before it, scan time X'); one whose simulation found the receiver in
+    field ``k = fields - 1 < J`` (s < 0) gets the companion's own remainder from field
+    ``k + 1``: (J - k - 1, X). Which trials mismatch depends on the fields up to J
+    (s > 0) or k (s < 0) only, with the turbulence and jitter there; the
+    continuation on the fields after them, drawn independently: so (J', X') has the
+    law of (J, X) given the mismatch, and its exact means.
+    """
+    f = np.asarray(fields, dtype=float)
+    j = np.asarray(companions.failed, dtype=float)
+    shift = f - 1.0 - j
+    failed = np.zeros(j.size)
+    times = np.zeros(j.size)
+    more = np.flatnonzero(shift > 0)
+    if more.size:
+        nxt = companion_controls(model, companions.trials[more], start=j[more] + 1.0)
+        failed[more], times[more] = nxt.failed, nxt.scan_time_s
+    fewer = np.flatnonzero(shift < 0)
+    failed[fewer] = j[fewer] - f[fewer]
+    times[fewer] = np.asarray(companions.scan_time_s, dtype=float)[fewer]
+    return Companions(companions.trials, failed, times)
+
+
+def model_correction(
+    model: CompanionModel,
+    quantity: str,
+    fields: ArrayLike,
+    companions: Companions,
+    continued: Companions | None = None,
+) -> NDArray[np.float64]:
+    """:func:`continuation_correction` of a run's trials for ``quantity``: the
+    companion's continuations (:func:`continuations`, or ``continued`` if already
+    computed), its field cycle, scan rate and exact means."""
+    comp = continuations(model, fields, companions) if continued is None else continued
+    shift = np.asarray(fields, dtype=float) - 1.0 - np.asarray(companions.failed, dtype=float)
+    return continuation_correction(
+        shift,
+        comp.failed,
+        comp.scan_time_s,
+        model.field_cycle(quantity),
+        model.scan_rate(quantity),
+        model.means,
+    )
+
+
+def continuation_correction(
+    shift: ArrayLike,
+    failed: ArrayLike,
+    scan_time: ArrayLike,
+    cycle: float,
+    rate: float,
+    means: ArrayLike,
+) -> NDArray[np.float64]:
+    """The part of each trial's value the calibrated estimate removes (mean zero).
+
+    sign(s) [c (J' - E J) + r (X' - E X)] for field shift s (0 where the trial agrees):
+    c the field cycle, r the scan rate, (J', X') the continuation past the mismatch
+    (:func:`continuations`) and (E J, E X) the exact means of the controls. A
+    simulation that missed the companion's success (s > 0) waits for the next one,
+    which costs c J' + r X' more than the first; one that found the receiver early
+    (s < 0) saves the companion's c J' + r X' beyond its find. Replaced by their
+    means, what is left of a mismatch is its mean size and the in-field part. The
+    correction has mean zero exactly: the continuation is drawn on fields after the
+    ones that decide the mismatch and has the law of (J, X) whatever happened there.
+    """
+    ej, ex = (float(v) for v in np.asarray(means, dtype=float)[:2])
+    sh = np.sign(np.asarray(shift, dtype=float))
+    step = cycle * (np.asarray(failed, dtype=float) - ej)
+    step = step + rate * (np.asarray(scan_time, dtype=float) - ex)
+    out: NDArray[np.float64] = np.where(sh != 0.0, sh * step, 0.0)
+    return out
 
 
 def cv_fields(
@@ -380,10 +487,12 @@ def cv_fields(
         return out
     comp = companions if companions is not None else companion_controls(model, trials)
     mu = model.means
+    cont = continuations(model, fields, comp)
     res: dict[str, dict[str, Any]] = {}
     for k, v in values.items():
-        law = mismatch_law(model, k, fields, comp)
-        f = calibrated_cv_estimate(v, comp.matrix, mu, [law]).to_fields()
+        law = mismatch_law(model, k, fields, comp, continued=True)
+        fix = model_correction(model, k, fields, comp, cont)
+        f = calibrated_cv_estimate(v, comp.matrix, mu, [law], fix).to_fields()
         f["cv_controls"] = "J (fields before the sharp companion's success), X (its scan time)"
         res[k] = f
     res["companion"] = {
@@ -407,6 +516,7 @@ def paired_difference(
     means_b: ArrayLike,
     cycle: float = 0.0,
     laws: Sequence[MismatchLaw] | None = None,
+    correction: ArrayLike | None = None,
 ) -> dict[str, Any]:
     """E[Y_a - Y_b] from paired trials (common random numbers), plain and controlled.
 
@@ -414,8 +524,9 @@ def paired_difference(
     i.i.d.; the plain estimate is their mean with a CLT interval, the
     controlled one regresses D on both runs' controls (all of known mean).
     Inputs must be aligned on the same trials. With ``laws`` (run a's with sign +1,
-    run b's with -1) the interval is :func:`calibrated_cv_estimate`'s; otherwise the
-    regression interval, with ``cycle > 0`` that of :func:`robust_cv_estimate`.
+    run b's with -1) the interval is :func:`calibrated_cv_estimate`'s (``correction``:
+    run a's continuation correction less run b's); otherwise the regression interval,
+    with ``cycle > 0`` that of :func:`robust_cv_estimate`.
     """
     ya, yb = np.asarray(values_a, dtype=float), np.asarray(values_b, dtype=float)
     ca, cb = np.asarray(controls_a, dtype=float), np.asarray(controls_b, dtype=float)
@@ -442,7 +553,7 @@ def paired_difference(
             **zero.to_fields(),
         }
     if laws is not None:
-        est = calibrated_cv_estimate(d, c[:, keep], mu[keep], laws)
+        est = calibrated_cv_estimate(d, c[:, keep], mu[keep], laws, correction)
     else:
         est = cv_estimate(d, c[:, keep], mu[keep], pseudo_residual=cycle, kurtosis_dof=cycle > 0)
     z = 1.959963984540054

@@ -12,7 +12,13 @@ from typing import Any
 import numpy as np
 
 from acqsim.analysis.cv.companion import CompanionModel, companion_controls
-from acqsim.analysis.cv.estimator import cv_fields, mismatch_law, paired_difference
+from acqsim.analysis.cv.estimator import (
+    continuations,
+    cv_fields,
+    mismatch_law,
+    model_correction,
+    paired_difference,
+)
 from acqsim.physics.pointing import pointing_draw
 from acqsim.scenario.model import Scenario
 from acqsim.streams import fov_draw
@@ -96,15 +102,20 @@ def paired_runs(
         ca, cb = comp_a.matrix, comp_b.matrix
         fa = np.asarray(trials_a["fields"], dtype=float)[sel_a]
         fb = np.asarray(trials_b["fields"], dtype=float)[sel_b]
+        cont_a, cont_b = continuations(model_a, fa, comp_a), continuations(model_b, fb, comp_b)
     for key in ("energy_J", "time_s"):
         ya = np.asarray(trials_a[key], dtype=float)[sel_a]
         yb = np.asarray(trials_b[key], dtype=float)[sel_b]
         if usable:
             laws = [
-                mismatch_law(model_a, key, fa, comp_a),
-                mismatch_law(model_b, key, fb, comp_b, sign=-1.0),
+                mismatch_law(model_a, key, fa, comp_a, continued=True),
+                mismatch_law(model_b, key, fb, comp_b, sign=-1.0, continued=True),
             ]
-            out[key] = paired_difference(ya, ca, model_a.means, yb, cb, model_b.means, laws=laws)
+            fix = model_correction(model_a, key, fa, comp_a, cont_a)
+            fix = fix - model_correction(model_b, key, fb, comp_b, cont_b)
+            out[key] = paired_difference(
+                ya, ca, model_a.means, yb, cb, model_b.means, laws=laws, correction=fix
+            )
         else:
             z = np.zeros((ya.size, 0))
             out[key] = paired_difference(ya, z, [], yb, z, [])
