@@ -21,7 +21,6 @@ Layers:
 from __future__ import annotations
 
 import dataclasses
-
 import math
 from pathlib import Path
 from typing import Any
@@ -323,7 +322,9 @@ def test_continuation_correction_on_a_companion_of_another_radius(
     est = calibrated_cv_estimate(y, comp.matrix, m.means, [law], fix)
     target = sim.mean_companion_energy_J
     assert abs(est.cv_mean - target) <= 3 * est.cv_sem, (est, target)
-    raw = calibrated_cv_estimate(y, comp.matrix, m.means, [mismatch_law(m, "energy_J", fields, comp)])
+    raw = calibrated_cv_estimate(
+        y, comp.matrix, m.means, [mismatch_law(m, "energy_J", fields, comp)]
+    )
     assert est.cv_sem < raw.cv_sem, (est, raw)
 
 

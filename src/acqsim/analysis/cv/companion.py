@@ -622,7 +622,9 @@ def companion_controls(
     return Companions(idx, failed, times)
 
 
-def _spiral_outcome(model: CompanionModel, trials: NDArray[np.int64], fld: int) -> NDArray[np.float64]:
+def _spiral_outcome(
+    model: CompanionModel, trials: NDArray[np.int64], fld: int
+) -> NDArray[np.float64]:
     """The earliest successful link's scan time in field ``fld`` of each trial (inf: none)."""
     ok, t = _field_outcomes(model, trials, fld)
     out: NDArray[np.float64] = np.where(ok, t, np.inf).min(axis=1)
@@ -642,7 +644,9 @@ def _field_outcomes(
     return model.link_success(rho, theta, fov)
 
 
-def _path_outcome(model: CompanionModel, trials: NDArray[np.int64], fld: int) -> NDArray[np.float64]:
+def _path_outcome(
+    model: CompanionModel, trials: NDArray[np.int64], fld: int
+) -> NDArray[np.float64]:
     """:func:`_spiral_outcome` on the scan path: a link's outcome is
     :meth:`CompanionModel.path_link` of its draws."""
     best = np.full(trials.size, math.inf)

@@ -26,11 +26,11 @@ __all__ = [
     "calibrated_cv_estimate",
     "continuation_correction",
     "continuations",
-    "model_correction",
     "cv_estimate",
     "cv_fields",
     "jeffreys_interval",
     "mismatch_law",
+    "model_correction",
     "paired_difference",
     "robust_cv_estimate",
 ]
