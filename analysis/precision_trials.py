@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from acqsim.analysis.cv.companion import Companions, companion_controls
-from acqsim.analysis.cv.estimator import calibrated_cv_estimate, mismatch_law, model_correction
+from acqsim.analysis.cv.estimator import calibrated_cv_estimate, continued_law, mismatch_law
 from acqsim.analysis.cv.runs import run_model
 from acqsim.analysis.precision import DEFAULT_CAP, DEFAULT_GROWTH, DEFAULT_PILOT, check_schedule
 from acqsim.runner.run import DEFAULT_SHARD, run
@@ -44,9 +44,10 @@ def half_width(model: Any, tr: Any, comp: Companions, n: int, kind: str) -> floa
     y = tr["energy_J"].to_numpy(dtype=float)[:n]
     f = tr["fields"].to_numpy(dtype=float)[:n]
     sub = Companions(comp.trials[:n], comp.failed[:n], comp.scan_time_s[:n])
-    cont = kind == "continued"
-    law = mismatch_law(model, "energy_J", f, sub, continued=cont)
-    fix = model_correction(model, "energy_J", f, sub) if cont else None
+    if kind == "continued":
+        law, fix = continued_law(model, "energy_J", f, sub)
+    else:
+        law, fix = mismatch_law(model, "energy_J", f, sub), None
     est = calibrated_cv_estimate(y, sub.matrix, model.means, [law], fix)
     lo, hi = est.cv_ci95
     return float(max(hi - est.cv_mean, est.cv_mean - lo) / est.cv_mean)

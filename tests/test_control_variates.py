@@ -32,9 +32,9 @@ from acqsim.analysis.cv.companion import CompanionModel, Companions, companion_c
 from acqsim.analysis.cv.estimator import (
     calibrated_cv_estimate,
     continuations,
+    continued_law,
     cv_estimate,
     mismatch_law,
-    model_correction,
     paired_difference,
 )
 from acqsim.engine.config import EngineConfig
@@ -273,39 +273,78 @@ def _simulate(
     return y, comp, m
 
 
-@pytest.mark.parametrize("mode", ["scan-stare", "dual-scan"])
-def test_continuations_are_the_companions_next_success(mode: str) -> None:
-    """A continuation from field s is the companion searched from field s on: the
-    first success at or after s among the field-by-field outcomes of the same draws."""
-    m = model_of(load_scenario(MEDIUM, {"mission.mode": mode}), seed=9)
-    trials = np.arange(40)
-    start = np.arange(40) % 5
+def _first_success(m: CompanionModel, trial: int, start: int) -> tuple[int, float]:
+    """The companion's first success at or after field ``start``, field by field on the
+    engine's one-by-one draws: (field, scan time)."""
+    fld = start
+    while True:
+        times = []
+        for k in m.links:
+            rho, theta = m.draw(trial, fld, k)
+            fov = fov_draw(m.seed, trial, fld, k, m.p_v)
+            if m.on_path:
+                ok, t = m.path_link(rho, theta, fov)
+            else:
+                oks, ts = m.link_success(np.array([rho]), np.array([theta]), np.array([fov]))
+                ok, t = bool(oks[0]), float(ts[0])
+            if ok:
+                times.append(t)
+        if times:
+            return fld, min(times)
+        fld += 1
+
+
+CONTINUED_POINTS = {
+    "scan-stare": {},
+    "dual-scan": {"mission.mode": "dual-scan"},
+    "square-spiral": {"scan.pattern": "square-spiral"},
+}
+
+
+@pytest.mark.parametrize("point", list(CONTINUED_POINTS))
+def test_continuations_are_the_companions_next_success(point: str) -> None:
+    """A search from field s is the companion's first success at or after s, field by
+    field on the same draws (the spiral's rule and a pattern's path); a run's
+    continuations are that search from J + 1 where the simulation ran more fields
+    (s > 0) and the companion's own remainder (J - k - 1, X) where it found the
+    receiver in field k < J (s < 0), zero where they agree."""
+    m = model_of(load_scenario(MEDIUM, CONTINUED_POINTS[point]), seed=9)
+    trials = np.arange(30)
+    start = np.arange(30) % 5
     cont = companion_controls(m, trials, start=start)
     for t, s0, j, x in zip(trials, start, cont.failed, cont.scan_time_s, strict=True):
-        fld = int(s0)
-        while True:
-            ok, times = m.link_success(
-                np.array([m.draw(int(t), fld, k)[0] for k in m.links]),
-                np.array([m.draw(int(t), fld, k)[1] for k in m.links]),
-                np.array([fov_draw(m.seed, int(t), fld, k, m.p_v) for k in m.links]),
-            )
-            if ok.any():
-                break
-            fld += 1
-        assert (j, x) == (fld - s0, float(times[ok].min()))
+        fld, time = _first_success(m, int(t), int(s0))
+        assert (j, x) == (fld - s0, time)
+    comp = companion_controls(m, trials)
+    shift = np.arange(30) % 3 - 1.0  # -1, 0, +1 in turn
+    shift[comp.failed == 0] = np.abs(shift[comp.failed == 0])  # s < 0 needs J >= 1
+    fields = comp.failed + 1.0 + shift
+    got = continuations(m, fields, comp)
+    for i, t in enumerate(trials):
+        j = int(comp.failed[i])
+        if shift[i] > 0:
+            fld, time = _first_success(m, int(t), j + 1)
+            want = (fld - j - 1, time)
+        elif shift[i] < 0:
+            want = (j - int(fields[i]), comp.scan_time_s[i])
+        else:
+            want = (0.0, 0.0)
+        assert (got.failed[i], got.scan_time_s[i]) == want, i
 
 
 @pytest.mark.parametrize(("control", "radius"), [(0.5, 0.4), (0.4, 0.5)])
 def test_continuation_correction_on_a_companion_of_another_radius(
     control: float, radius: float
 ) -> None:
-    """The correction's mean is zero, on a 'simulation' whose mean is known exactly: the
-    companion of another radius (coverage ``radius`` against the control's, on the
-    same draws: it misses the control's passes between the radii, or finds receivers
-    the control misses, with the field structure of a real mismatch).
-    4000 trials: the corrected controlled mean within 3 of its standard errors of the
-    other companion's exact mean, the correction's mean within 4 standard errors of 0,
-    and the corrected interval narrower than the uncorrected one."""
+    """The correction on a 'simulation' whose mean is known exactly: the companion of
+    another radius (coverage ``radius`` against the control's, on the same draws: it
+    misses the control's passes between the radii, or finds receivers the control
+    misses, with the field structure of a real mismatch). 4000 trials, a few hundred
+    mismatches of one kind: the correction's mean within 4 standard errors of 0; the
+    corrected controlled mean within 3 of its standard errors of the other companion's
+    exact mean; the mismatch trials' spread about the companion's own value less than
+    0.6 of the uncorrected one (measured 0.45 and 0.30; a correction of the wrong
+    sign raises it 2.6x and 4.7x) and the interval narrower."""
     sc = load_scenario(MEDIUM)
     m = dataclasses.replace(model_of(sc, seed=4), coverage=control)
     sim = dataclasses.replace(m, coverage=radius)
@@ -313,19 +352,37 @@ def test_continuation_correction_on_a_companion_of_another_radius(
     comp, other = companion_controls(m, trials), companion_controls(sim, trials)
     y = sim.companion_energy_J(other.failed, other.scan_time_s)
     fields = other.failed + 1.0
-    fix = model_correction(m, "energy_J", fields, comp)
+    law, fix = continued_law(m, "energy_J", fields, comp)
+    assert fix is not None and law.continued
     shift = fields - 1.0 - comp.failed
-    assert (shift != 0).sum() > 100  # a few hundred mismatches, all of one kind
+    odd = shift != 0
+    assert odd.sum() > 100
     assert (shift >= 0).all() if radius < control else (shift <= 0).all()
     assert abs(fix.mean()) < 4 * fix.std() / math.sqrt(fix.size)
-    law = mismatch_law(m, "energy_J", fields, comp, continued=True)
     est = calibrated_cv_estimate(y, comp.matrix, m.means, [law], fix)
     target = sim.mean_companion_energy_J
     assert abs(est.cv_mean - target) <= 3 * est.cv_sem, (est, target)
+    own = m.companion_energy_J(comp.failed, comp.scan_time_s)
+    assert np.var((y - fix - own)[odd]) < 0.6 * np.var((y - own)[odd])
     raw = calibrated_cv_estimate(
         y, comp.matrix, m.means, [mismatch_law(m, "energy_J", fields, comp)]
     )
     assert est.cv_sem < raw.cv_sem, (est, raw)
+
+
+def test_no_continuation_under_a_time_limit() -> None:
+    """A time limit cuts the simulation's wait and not the companion's: the law is the
+    uncorrected one and no correction is made; a correction without a continued law
+    is refused."""
+    m = model_of(load_scenario(MEDIUM, {"mission.time_limit_s": 1e6}), seed=4)
+    assert not m.continuable
+    comp = companion_controls(m, np.arange(50))
+    fields = comp.failed + 1.0 + (np.arange(50) == 3)
+    law, fix = continued_law(m, "energy_J", fields, comp)
+    assert fix is None and not law.continued
+    y = m.companion_energy_J(comp.failed, comp.scan_time_s)
+    with pytest.raises(ValueError, match="continued law"):
+        calibrated_cv_estimate(y, comp.matrix, m.means, [law], np.zeros(50))
 
 
 @pytest.mark.parametrize("mode", ["scan-stare", "dual-scan"])
@@ -358,21 +415,22 @@ def coverage(
     fields = y.pop("fields")
     out: dict[str, float] = {"mismatch_rate": float(np.mean(fields - 1 != comp.failed))}
     cont = continuations(m, fields, comp)
-    correction = {k: model_correction(m, k, fields, comp, cont) for k in y}
     for key, values in y.items():
         pooled = cv_estimate(values, comp.matrix, m.means)
         joint = math.hypot(pooled.sem, pooled.cv_sem)
         assert abs(pooled.cv_mean - pooled.mean) <= 3 * joint, (key, pooled)
         # the continuation correction has mean zero: the corrected pooled mean agrees too
-        fixed = cv_estimate(values - correction[key], comp.matrix, m.means)
+        _, fix = continued_law(m, key, fields, comp, continuation=cont)
+        assert fix is not None
+        fixed = cv_estimate(values - fix, comp.matrix, m.means)
         assert abs(fixed.cv_mean - pooled.mean) <= 3 * math.hypot(pooled.sem, fixed.cv_sem)
         hits = plain = raw = 0
         for r in range(reps):
             s = slice(r * n, (r + 1) * n)
             sub = Companions(comp.trials[s], comp.failed[s], comp.scan_time_s[s])
-            law = mismatch_law(m, key, fields[s], sub, continued=True)
-            fix = correction[key][s]
-            est = calibrated_cv_estimate(values[s], sub.matrix, m.means, [law], fix)
+            sub_cont = Companions(sub.trials, cont.failed[s], cont.scan_time_s[s])
+            law, part = continued_law(m, key, fields[s], sub, continuation=sub_cont)
+            est = calibrated_cv_estimate(values[s], sub.matrix, m.means, [law], part)
             hits += est.cv_ci95[0] <= pooled.cv_mean <= est.cv_ci95[1]
             law0 = mismatch_law(m, key, fields[s], sub)
             est0 = calibrated_cv_estimate(values[s], sub.matrix, m.means, [law0])

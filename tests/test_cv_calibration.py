@@ -145,18 +145,21 @@ def test_continuation_correction_has_mean_zero() -> None:
     successes missed and 0.4 % of failures found, the correction's mean is within 4
     standard errors of 0, and the corrected values' mean within 4 of the closed form.
     Mismatch trials' values spread far less once corrected (their geometric wait is
-    replaced by its mean): their variance about the fit drops by more than half."""
+    replaced by its mean): their variance about the fit drops by more than half, for
+    each kind of mismatch."""
     mix = Mixture(eps_more=0.11, eps_fewer=0.004)
     y, c, f, fix = mix.draw_continued(np.random.default_rng(21), 200_000)
     assert abs(fix.mean()) < 4 * fix.std() / math.sqrt(fix.size)
     z = y - fix
     assert abs(z.mean() - mix.mean) < 4 * z.std() / math.sqrt(z.size)
-    odd = f - 1 != c[:, 0]
     fit = cv_estimate(y, c, mix.means)
     base = fit.cv_mean + (c - mix.means) @ np.array(fit.beta)
     fitc = cv_estimate(z, c, mix.means)
     basec = fitc.cv_mean + (c - mix.means) @ np.array(fitc.beta)
-    assert np.var(z[odd] - basec[odd]) < 0.5 * np.var(y[odd] - base[odd])
+    shift = f - 1 - c[:, 0]
+    for odd in (shift > 0, shift < 0):  # each kind (s < 0: ~700 of the trials)
+        assert odd.sum() > 300
+        assert np.var(z[odd] - basec[odd]) < 0.5 * np.var(y[odd] - base[odd])
 
 
 def test_continued_interval_calibrated_where_mismatches_are_common() -> None:

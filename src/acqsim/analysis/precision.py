@@ -43,12 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from acqsim.analysis.cv.companion import CompanionModel, Companions, companion_controls
-from acqsim.analysis.cv.estimator import (
-    calibrated_cv_estimate,
-    cv_estimate,
-    mismatch_law,
-    model_correction,
-)
+from acqsim.analysis.cv.estimator import calibrated_cv_estimate, continued_law, cv_estimate
 from acqsim.analysis.cv.runs import run_model
 from acqsim.atomic import write_text
 from acqsim.errors import InputError, ParameterError
@@ -155,8 +150,7 @@ def _relative_half_width(
             np.asarray(tr["trial"], dtype=np.int64), matrix[:, 0].copy(), matrix[:, 1].copy()
         )
         fields = tr["fields"].to_numpy(dtype=float)
-        law = mismatch_law(model, "energy_J", fields, comp, continued=True)
-        fix = model_correction(model, "energy_J", fields, comp)
+        law, fix = continued_law(model, "energy_J", fields, comp)
         est = calibrated_cv_estimate(y, matrix, model.means, [law], fix)
         lo, hi = est.cv_ci95
         m = est.cv_mean

@@ -84,6 +84,15 @@ class CompanionModel:
     path: Any = field(default=None, compare=False, repr=False)
     path_error: str | None = None
     law: Law | None = None
+    limited: bool = False  # a time limit (mission.time_limit_s, an orbit's window)
+
+    @property
+    def continuable(self) -> bool:
+        """Whether a mismatch's wait may be replaced by its exact mean
+        (:func:`acqsim.analysis.cv.estimator.continued_law`): only without a time
+        limit, where the simulation may run every field the companion's
+        continuation needs (a limit cuts the simulation's wait, not the companion's)."""
+        return not self.limited
 
     @classmethod
     def from_scenario(
@@ -107,6 +116,7 @@ class CompanionModel:
             transmit_power_W=float(transmit_power_W),
             reset_energy_J=scenario.reset_energy_J,
             reset_duration_s=scenario.reset_duration_s,
+            limited=scenario.time_limit_s is not None or "orbit" in scenario.values,
             isotropic=scenario.pointing_law.rayleigh,
             law=scenario.pointing_error,
         )
@@ -148,6 +158,7 @@ class CompanionModel:
             transmit_power_W=float(transmit_power_W),
             reset_energy_J=scenario.reset_energy_J,
             reset_duration_s=scenario.reset_duration_s,
+            limited=scenario.time_limit_s is not None or "orbit" in scenario.values,
             isotropic=scenario.pointing_law.rayleigh,
             pattern=scenario.pattern,
             drift=(wx, wy),
@@ -589,8 +600,9 @@ def companion_controls(
 
     ``start`` (one field index a trial, default 0) begins the search at that field:
     ``failed`` then counts the fields from ``start`` before the success (the
-    companion's *continuation*: fields are drawn independently, so from any field
-    fixed before it is reached the continuation has the law of (J, X) itself).
+    companion's *continuation*: fields are drawn independently, so from a start
+    decided by the fields before it -- a stopping time -- the continuation has the
+    law of (J, X) itself).
     """
     if not model.available:
         raise ValueError(f"no companion: {model.unavailable_reason}")

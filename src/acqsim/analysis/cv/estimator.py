@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,7 @@ __all__ = [
     "calibrated_cv_estimate",
     "continuation_correction",
     "continuations",
+    "continued_law",
     "cv_estimate",
     "cv_fields",
     "jeffreys_interval",
@@ -239,6 +240,7 @@ class MismatchLaw:
     in_field_var: float = 0.0
     sign: float = 1.0
     continued: bool = False
+    further_sq: float = 0.0  # mean square of the simulation's fields beyond the continuation
 
     def processes(self) -> list[tuple[float, int, float, float]]:
         """(effect sign, count, mean size, size variance) of the two kinds of mismatch.
@@ -251,12 +253,13 @@ class MismatchLaw:
         for the companion's (1/p). Geometric on {1, 2, ...}: mean 1/p, variance
         (1 - p)/p^2; the in-field part adds twice its variance.
 
-        Continued values (the correction (:func:`model_correction`)) keep the mean sizes; their sizes
-        vary by the in-field part once (the success field's scan cost against its
-        exact mean) and, where the simulation misses again (s > 0), by those further
-        misses: each of the simulation's extra misses a field of success costs a
-        geometric number of fields, and their mean count delta = 1/p_s - 1/p per
-        trial gives a second moment delta (2 - p)/p fields^2.
+        Continued values (:func:`continued_law`) keep the mean sizes; their sizes vary
+        by the in-field part once (the success field's scan cost against its exact
+        mean) and, where the simulation misses again (s > 0), by its fields beyond the
+        companion's continuation: each further miss of a companion success costs a
+        geometric number of fields, and with delta extra fields a trial from misses
+        (the mean of max(s, 0)) their second moment a mismatch is delta (2 - p)/p
+        fields^2, or the run's own mean square (``further_sq``) where that is larger.
         """
         sh = np.asarray(self.shift, dtype=float)
         p = self.p_field
@@ -267,11 +270,14 @@ class MismatchLaw:
             (self.sign, int((sh > 0).sum()), inv_ps),
             (-self.sign, int((sh < 0).sum()), inv_p),
         ):
-            if self.continued:
-                delta = max(inv - inv_p, 0.0)
-                var = self.cycle**2 * delta * (2.0 - p) * inv_p + self.in_field_var
-            else:
+            if not self.continued:
                 var = self.cycle**2 * (inv * inv - inv) + 2.0 * self.in_field_var
+            elif effect == self.sign:  # s > 0: the simulation's further misses
+                delta = float(np.maximum(sh, 0.0).mean()) if sh.size else 0.0
+                further = max(delta * (2.0 - p) * inv_p, self.further_sq)
+                var = self.cycle**2 * further + self.in_field_var
+            else:
+                var = self.in_field_var
             out.append((effect, count, self.cycle * inv, var))
         return out
 
@@ -334,6 +340,8 @@ def calibrated_cv_estimate(
     y = np.asarray(values, dtype=float)
     plain = _Fit.of(y, controls, means).nan
     if correction is not None:
+        if not any(law.continued for law in laws):
+            raise ValueError("calibrated_cv_estimate: a correction needs a continued law")
         y = y - np.asarray(correction, dtype=float)
     fit = _Fit.of(y, controls, means)
     if not fit.ok:
@@ -383,6 +391,32 @@ def mismatch_law(
     x = model.scan_rate(quantity) * np.asarray(companions.scan_time_s, dtype=float)
     var = float(x.var(ddof=1)) if x.size > 1 else 0.0
     return MismatchLaw(shift, model.field_cycle(quantity), model.p_field, var, sign, continued)
+
+
+def continued_law(
+    model: CompanionModel,
+    quantity: str,
+    fields: ArrayLike,
+    companions: Companions,
+    sign: float = 1.0,
+    continuation: Companions | None = None,
+) -> tuple[MismatchLaw, NDArray[np.float64] | None]:
+    """The :class:`MismatchLaw` of a run's trials and the correction
+    (:func:`continuation_correction`) that :func:`calibrated_cv_estimate` takes from
+    their values: each mismatch's wait replaced by its exact mean. ``continuation``:
+    :func:`continuations` if already computed. Where the model has a time limit
+    (:attr:`CompanionModel.continuable` false) the law of uncorrected values and None.
+    """
+    if not model.continuable:
+        return mismatch_law(model, quantity, fields, companions, sign), None
+    cont = continuations(model, fields, companions) if continuation is None else continuation
+    law = mismatch_law(model, quantity, fields, companions, sign, continued=True)
+    shift = np.asarray(law.shift, dtype=float)
+    more = shift > 0
+    if more.any():  # fields beyond the continuation: s - 1 - J'
+        beyond = shift[more] - 1.0 - np.asarray(cont.failed, dtype=float)[more]
+        law = replace(law, further_sq=float(np.mean(beyond * beyond)))
+    return law, model_correction(model, quantity, fields, companions, cont)
 
 
 def continuations(model: CompanionModel, fields: ArrayLike, companions: Companions) -> Companions:
@@ -487,13 +521,14 @@ def cv_fields(
         return out
     comp = companions if companions is not None else companion_controls(model, trials)
     mu = model.means
-    cont = continuations(model, fields, comp)
+    cont = continuations(model, fields, comp) if model.continuable else None
     res: dict[str, dict[str, Any]] = {}
     for k, v in values.items():
-        law = mismatch_law(model, k, fields, comp, continued=True)
-        fix = model_correction(model, k, fields, comp, cont)
+        law, fix = continued_law(model, k, fields, comp, continuation=cont)
         f = calibrated_cv_estimate(v, comp.matrix, mu, [law], fix).to_fields()
         f["cv_controls"] = "J (fields before the sharp companion's success), X (its scan time)"
+        if fix is not None:
+            f["cv_controls"] += "; each mismatch's wait at its exact mean (its continuation)"
         res[k] = f
     res["companion"] = {
         "p_field": model.p_field,

@@ -14,9 +14,8 @@ import numpy as np
 from acqsim.analysis.cv.companion import CompanionModel, companion_controls
 from acqsim.analysis.cv.estimator import (
     continuations,
+    continued_law,
     cv_fields,
-    mismatch_law,
-    model_correction,
     paired_difference,
 )
 from acqsim.physics.pointing import pointing_draw
@@ -102,17 +101,18 @@ def paired_runs(
         ca, cb = comp_a.matrix, comp_b.matrix
         fa = np.asarray(trials_a["fields"], dtype=float)[sel_a]
         fb = np.asarray(trials_b["fields"], dtype=float)[sel_b]
-        cont_a, cont_b = continuations(model_a, fa, comp_a), continuations(model_b, fb, comp_b)
+        cont_a = continuations(model_a, fa, comp_a) if model_a.continuable else None
+        cont_b = continuations(model_b, fb, comp_b) if model_b.continuable else None
     for key in ("energy_J", "time_s"):
         ya = np.asarray(trials_a[key], dtype=float)[sel_a]
         yb = np.asarray(trials_b[key], dtype=float)[sel_b]
         if usable:
-            laws = [
-                mismatch_law(model_a, key, fa, comp_a, continued=True),
-                mismatch_law(model_b, key, fb, comp_b, sign=-1.0, continued=True),
-            ]
-            fix = model_correction(model_a, key, fa, comp_a, cont_a)
-            fix = fix - model_correction(model_b, key, fb, comp_b, cont_b)
+            law_a, fix_a = continued_law(model_a, key, fa, comp_a, continuation=cont_a)
+            law_b, fix_b = continued_law(model_b, key, fb, comp_b, -1.0, cont_b)
+            laws = [law_a, law_b]
+            fix = None
+            if fix_a is not None or fix_b is not None:  # a's correction less b's
+                fix = (0.0 if fix_a is None else fix_a) - (0.0 if fix_b is None else fix_b)
             out[key] = paired_difference(
                 ya, ca, model_a.means, yb, cb, model_b.means, laws=laws, correction=fix
             )
