@@ -15,7 +15,8 @@ energy over its controlled mean:
 The first check at or below the target is the trial count a precision run stops at.
 Counts only: no wall times (those are benchmarks/throughput.py's, measured alone).
 
-    python analysis/precision_trials.py [--seeds 1-10] [--target 0.01] [--out FILE.json]
+    python analysis/precision_trials.py [--seeds 1-10] [--target 0.01] [--growth 1.5]
+        [--workers N] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -53,9 +54,11 @@ def half_width(model: Any, tr: Any, comp: Companions, n: int, kind: str) -> floa
     return float(max(hi - est.cv_mean, est.cv_mean - lo) / est.cv_mean)
 
 
-def seed_counts(seed: int, target: float, workers: int | None) -> dict[str, Any]:
+def seed_counts(
+    seed: int, target: float, workers: int | None, growth: float = DEFAULT_GROWTH
+) -> dict[str, Any]:
     sc = load_scenario(TABLE1)
-    schedule = check_schedule(DEFAULT_CAP, DEFAULT_PILOT, DEFAULT_SHARD, DEFAULT_GROWTH)
+    schedule = check_schedule(DEFAULT_CAP, DEFAULT_PILOT, DEFAULT_SHARD, growth)
     out: dict[str, Any] = {"seed": seed}
     simulated = 0
     tr = comp = model = None
@@ -94,6 +97,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="1-10", help="a range A-B or a comma list")
     ap.add_argument("--target", type=float, default=0.01)
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--growth", type=float, default=DEFAULT_GROWTH, help="the schedule's")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     if "-" in args.seeds:
@@ -103,10 +107,15 @@ def main() -> None:
         seeds = [int(v) for v in args.seeds.split(",")]
     rows = []
     for s in seeds:
-        row = seed_counts(s, args.target, args.workers)
+        row = seed_counts(s, args.target, args.workers, args.growth)
         rows.append(row)
         print(json.dumps(row), file=sys.stderr, flush=True)
-    summary: dict[str, Any] = {"target": args.target, "seeds": seeds, "rows": rows}
+    summary: dict[str, Any] = {
+        "target": args.target,
+        "growth": args.growth,
+        "seeds": seeds,
+        "rows": rows,
+    }
     for kind in KINDS:
         counts = [r[kind] for r in rows if r[kind] is not None]
         summary[kind] = {

@@ -11,7 +11,7 @@ the controlled mean of it (the interval is asymmetric: the larger half counts).
 Why the rule is sound:
 
 * the schedule is fixed in advance (it depends on the pilot, the growth and
-  the shard size, never on the data), so there are a handful of looks
+  the shard size, never on the data), so the looks are fixed in number
   (about log(cap / pilot) / log(growth)) and the stopping decision uses only
   the estimated standard error, not the estimated mean: this is the
   fixed-width sequential interval of Chow & Robbins (Ann. Math. Statist. 36,
@@ -60,7 +60,7 @@ __all__ = [
 
 PRECISION_FILE = "_precision.json"
 DEFAULT_PILOT = 200
-DEFAULT_GROWTH = 1.5
+DEFAULT_GROWTH = 1.2  # analysis/precision_trials.py: 1.5 -> 1.2 took median 1025 -> 825 trials
 DEFAULT_CAP = 20_000
 
 
@@ -77,7 +77,10 @@ def parse_precision(text: str) -> float:
 
 
 def check_schedule(
-    cap: int, pilot: int = DEFAULT_PILOT, shard_size: int = DEFAULT_SHARD, growth: float = 1.5
+    cap: int,
+    pilot: int = DEFAULT_PILOT,
+    shard_size: int = DEFAULT_SHARD,
+    growth: float = DEFAULT_GROWTH,
 ) -> list[int]:
     """Trial counts at which the interval is checked: whole shards, increasing, ending at cap."""
     if growth <= 1.0:
