@@ -31,6 +31,7 @@ from acqsim.analysis.cv.estimator import (
     jeffreys_interval,
     paired_difference,
 )
+from acqsim.analysis.precision import DEFAULT_GROWTH, DEFAULT_PILOT, check_schedule
 
 CYCLE, RATE, SIGMA = 80.0, 79.0, 0.7  # Table 1: P_t T + E_a = 80 J, P_t T = 79 J
 FIELDS = 80  # fields drawn a trial (P(J >= 80) < 1e-21 at p = 0.54)
@@ -179,6 +180,31 @@ def test_continued_interval_where_mismatches_are_rare() -> None:
     cov = continued_coverage(Mixture(), 200, 1000, seed=32)
     assert cov["continued"] >= 0.93, cov
     assert cov["continued_half"] < cov["uncorrected_half"], cov
+
+
+def test_stopped_interval_of_the_precision_rule_covers() -> None:
+    """The interval ``--precision 1%`` stops on, on Table-1-like mixture runs: the
+    default schedule (pilot 200, growth DEFAULT_GROWTH, 25-trial shards), stopped at
+    the first check whose corrected calibrated interval is within 1 % of its mean on
+    both sides. 600 runs: the stopped interval covers >= 93 % (measured 96.7 % on 1000
+    runs, 0.73 % binomial SE at 600), and the median stop is within the schedule's
+    checks of 600-1200 trials (measured 825, as on Table 1's seeds 1-10)."""
+    mix = Mixture()
+    rng = np.random.default_rng(41)
+    schedule = check_schedule(3000, DEFAULT_PILOT, 25, DEFAULT_GROWTH)
+    hits, stops = 0, []
+    for _ in range(600):
+        y, c, f, fix = mix.draw_continued(rng, schedule[-1])
+        for n in schedule:
+            law = mix.law(c[:n], f[:n], continued=True)
+            est = calibrated_cv_estimate(y[:n], c[:n], mix.means, [law], fix[:n])
+            lo, hi = est.cv_ci95
+            if max(hi - est.cv_mean, est.cv_mean - lo) <= 0.01 * est.cv_mean:
+                break
+        hits += lo <= mix.mean <= hi
+        stops.append(n)
+    assert hits / 600 >= 0.93, hits
+    assert 600 <= float(np.median(stops)) <= 1200, np.median(stops)
 
 
 def test_calibrated_where_mismatches_are_common() -> None:
