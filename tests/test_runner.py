@@ -129,3 +129,35 @@ def test_run_options_are_runs_keywords() -> None:
     for name, value in RunOptions().keywords().items():
         assert params[name].kind is inspect.Parameter.KEYWORD_ONLY
         assert params[name].default == value, name
+
+
+def test_kept_pool_serves_every_run_inside_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Inside ``kept_pool`` the runs of a growing prefix (a run to precision's checks)
+    share one worker pool, started once, and give the trials a pool each gives."""
+    from acqsim.runner import executors
+
+    started: list[int] = []
+    real = executors.worker_pool
+
+    def counting(size: int):  # type: ignore[no-untyped-def]
+        started.append(size)
+        return real(size)
+
+    monkeypatch.setattr(executors, "worker_pool", counting)
+    sc = fast_scenario()
+    kw = {"trials": 100, "seed": 3, "workers": 2, "shard_size": 10}
+    with executors.kept_pool(2):
+        for n in (40, 70):
+            kept = run(sc, out=tmp_path / "k", limit=n, overwrite=n == 40, **kw)
+    assert started == [2]
+    fresh = run(sc, limit=70, **kw)
+    assert len(started) == 2  # outside the block: a pool of its own
+    cols = ["trial", "energy_J", "time_s", "fields"]
+    assert (
+        kept.trials[cols]
+        .sort_values("trial")
+        .reset_index(drop=True)
+        .equals(fresh.trials[cols].sort_values("trial").reset_index(drop=True))
+    )

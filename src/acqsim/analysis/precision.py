@@ -33,6 +33,7 @@ directory, so that ``acqsim analyze`` knows the run is complete at n_k trials.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from dataclasses import dataclass, field, replace
@@ -47,6 +48,7 @@ from acqsim.analysis.cv.estimator import calibrated_cv_estimate, continued_law, 
 from acqsim.analysis.cv.runs import run_model
 from acqsim.atomic import write_text
 from acqsim.errors import InputError, ParameterError
+from acqsim.runner.executors import kept_pool
 from acqsim.runner.run import DEFAULT_SHARD, RunOptions, RunResult, run
 from acqsim.scenario.model import Scenario
 
@@ -196,13 +198,16 @@ def run_to_precision(
     result: RunResult | None = None
     achieved = math.inf
     controls = _Controls()
-    for k, n in enumerate(schedule):
-        step = options if k == 0 else replace(options, overwrite=False)
-        result = run(scenario, trials=cap, seed=seed, out=out, limit=n, **step.keywords())
-        achieved, kind = _relative_half_width(scenario, result, controls)
-        checks.append({"trials": n, "relative_half_width": achieved, "interval": kind})
-        if achieved <= target:
-            break
+    # one worker pool for all the checks (Dask runs keep their cluster)
+    keep = kept_pool(options.workers) if options.dask is None else contextlib.nullcontext()
+    with keep:
+        for k, n in enumerate(schedule):
+            step = options if k == 0 else replace(options, overwrite=False)
+            result = run(scenario, trials=cap, seed=seed, out=out, limit=n, **step.keywords())
+            achieved, kind = _relative_half_width(scenario, result, controls)
+            checks.append({"trials": n, "relative_half_width": achieved, "interval": kind})
+            if achieved <= target:
+                break
     assert result is not None
     done = PrecisionRun(result, target, achieved, bool(achieved <= target), schedule, checks)
     if result.out is not None:

@@ -38,6 +38,7 @@ __all__ = [
     "dask_completed",
     "execute",
     "in_process",
+    "kept_pool",
     "start_worker",
     "watch_parent",
     "worker_count",
@@ -100,7 +101,9 @@ def execute(
         for a, b in todo:
             yield ((a, b), *shard(a, b, progress=progress))
         return
-    with worker_pool(min(worker_count(workers), len(todo))) as pool:
+    size = min(worker_count(workers), len(todo))
+    kept = _KEPT.get("pool")
+    with contextlib.nullcontext(kept) if kept is not None else worker_pool(size) as pool:
         futures: dict[Future[tuple[list[dict[str, Any]], float]], tuple[int, int]] = {
             pool.submit(shard, a, b): (a, b) for a, b in todo
         }
@@ -108,6 +111,27 @@ def execute(
             on_wait()
         for fut in as_completed(futures):
             yield (futures[fut], *fut.result())
+
+
+# the pool of an active kept_pool block (one a process: the CLI runs one command)
+_KEPT: dict[str, ProcessPoolExecutor] = {}
+
+
+@contextlib.contextmanager
+def kept_pool(workers: int | None) -> Iterator[None]:
+    """One local worker pool for every :func:`execute` inside the block (the checks of a
+    run to precision, each a run of a few shards: a pool each would start and stop
+    its workers every check). Nothing is started for in-process or Dask runs, and a
+    block inside another keeps the outer pool."""
+    if _KEPT or worker_count(workers) == 1:
+        yield
+        return
+    with worker_pool(worker_count(workers)) as pool:
+        _KEPT["pool"] = pool
+        try:
+            yield
+        finally:
+            _KEPT.clear()
 
 
 @contextlib.contextmanager
