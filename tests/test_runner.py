@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -161,3 +162,39 @@ def test_kept_pool_serves_every_run_inside_it(
         .reset_index(drop=True)
         .equals(fresh.trials[cols].sort_values("trial").reset_index(drop=True))
     )
+
+
+def test_a_shard_written_in_this_process_is_reused_unread(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A run resumed in the process that wrote its shards (a run to precision's next
+    check) takes them as the workers returned them, without reading them back, and
+    gets the table a resume that reads them gets; a shard changed on disk since is
+    read anew."""
+    from acqsim.runner import manifest
+
+    sc = fast_scenario()
+    kw = {"trials": 60, "seed": 5, "shard_size": 10, "workers": 1}
+    out = tmp_path / "r"
+    run(sc, out=out, limit=30, overwrite=True, **kw)
+    read: list[Path] = []
+    real = manifest.existing_shard
+
+    def counting(path: Path, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if path.exists():
+            read.append(path)
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(manifest, "existing_shard", counting)
+    again = run(sc, out=out, limit=60, **kw)
+    assert read == []  # the three shards of the first call: not read back
+    first = sorted(out.glob("*.parquet"))[0]
+    st = first.stat()
+    os.utime(first, ns=(st.st_atime_ns, st.st_mtime_ns + 1000))  # touched: verified anew
+    run(sc, out=out, limit=60, **kw)
+    assert read == [first]
+    read.clear()
+    manifest._REUSED.clear()  # as a new process would: every shard read from disk
+    cold = run(sc, out=out, limit=60, **kw)
+    assert len(read) == 6
+    assert again.trials.equals(cold.trials)

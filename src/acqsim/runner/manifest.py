@@ -344,6 +344,30 @@ _REUSED: dict[tuple[Any, ...], tuple[pd.DataFrame, Any]] = {}
 _REUSED_MAX = 50_000
 
 
+def remember_shard(
+    path: Path,
+    seed: int,
+    start: int,
+    stop: int,
+    fou: float,
+    scenario_toml: str,
+    sampling: str,
+    entry: Any,
+    table: pd.DataFrame,
+) -> None:
+    """Record a shard this process has just had written (its rows as the worker returned
+    them, its manifest ``entry``) as verified: the next :func:`reused_shards` of the run
+    in this process takes it without reading it back (``run_to_precision`` runs the
+    same run again at every check). The key is the file's identity as written, so a
+    file changed since is verified anew."""
+    key = _reused_key(path, seed, start, stop, fou, scenario_toml, sampling, entry)
+    if key is None:
+        return
+    if len(_REUSED) >= _REUSED_MAX:
+        _REUSED.clear()
+    _REUSED[key] = (table.copy(), entry)
+
+
 def _reused_key(
     path: Path,
     seed: int,

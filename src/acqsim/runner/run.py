@@ -21,7 +21,13 @@ from acqsim.engine.config import EngineConfig
 from acqsim.errors import ParameterError
 from acqsim.progress import ProgressBar
 from acqsim.runner.executors import Shard, execute, in_process
-from acqsim.runner.manifest import ManifestWriter, dir_lock, reused_shards, run_manifest
+from acqsim.runner.manifest import (
+    ManifestWriter,
+    dir_lock,
+    remember_shard,
+    reused_shards,
+    run_manifest,
+)
 from acqsim.runner.shards import TRIAL_COLUMNS, shard_name, shard_ranges, typed_trials
 from acqsim.scenario.model import Scenario
 
@@ -156,16 +162,25 @@ def run(
     with dir_lock(out_path):
         done: dict[tuple[int, int], pd.DataFrame] = {}
         writer = None
+        remember = None
         if out_path is not None:
             manifest = run_manifest(scenario, seed, n, shard_size, sampling)
+            toml = scenario.to_toml()
             done, writer = reused_shards(
                 out_path,
                 manifest,
                 ranges,
-                scenario_toml=scenario.to_toml(),
+                scenario_toml=toml,
                 fou=cfg.scenario.fou,
                 overwrite=overwrite,
             )
+
+            def remember(a: int, b: int, rows: list[dict[str, Any]], entry: Any) -> None:
+                table = typed_trials(pd.DataFrame(rows, columns=list(TRIAL_COLUMNS)))
+                path = out_path / shard_name(a, b)
+                fou = cfg.scenario.fou
+                remember_shard(path, seed, a, b, fou, toml, str(manifest["sampling"]), entry, table)
+
         if limit is not None:  # a prefix of the run (acqsim.analysis.precision)
             ranges = [(a, b) for a, b in ranges if a < limit]
         todo = [r for r in ranges if r not in done]
@@ -175,7 +190,7 @@ def run(
         per_trial = bar.advance if bar.active and local else None
         out_str = None if out_path is None else str(out_path)
         shards = execute(todo, scenario.values, cfg, out_str, workers, dask, per_trial, on_wait)
-        fresh, cpu_s = _collect(shards, writer, bar, not local, on_shard)
+        fresh, cpu_s = _collect(shards, writer, bar, not local, on_shard, remember)
         return RunResult(
             trials=_trial_table(ranges, done, fresh),
             config=cfg,
@@ -214,6 +229,7 @@ def _collect(
     bar: ProgressBar,
     per_shard: bool,
     on_shard: Callable[[int, int], None] | None,
+    remember: Callable[[int, int, list[dict[str, Any]], Any], None] | None = None,
 ) -> tuple[dict[tuple[int, int], list[dict[str, Any]]], float]:
     """Run ``shards`` (:func:`~acqsim.runner.executors.execute`): their per-trial rows by
     range, and the CPU seconds they took.
@@ -221,7 +237,8 @@ def _collect(
     Each finished shard goes into the manifest (``writer``), moves the bar
     (``per_shard``: else it moves trial by trial) and is reported to
     ``on_shard``; the manifest is brought up to date and the bar removed
-    however the run ends.
+    however the run ends. ``remember`` is given each shard's rows and manifest entry
+    once the manifest lists it (:func:`~acqsim.runner.manifest.remember_shard`).
     """
     fresh: dict[tuple[int, int], list[dict[str, Any]]] = {}
     cpu_s = 0.0
@@ -239,6 +256,9 @@ def _collect(
         if writer is not None:
             writer.flush()
         bar.stop()
+    if writer is not None and remember is not None:  # listed on disk now
+        for (a, b), rows in fresh.items():
+            remember(a, b, rows, writer.digests[shard_name(a, b)])
     return fresh, cpu_s
 
 
