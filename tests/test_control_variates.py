@@ -469,19 +469,20 @@ def test_coverage_of_controlled_intervals(
 
 
 # The issue's four points, 400 replications each (docs/estimators.md, "Coverage").
-# Trials a replication: as many as the machine time allowed (Table 1 the most: its
-# mismatches are rare and its coverage depends on how many a replication holds).
+# Trials a replication: Table 1 where --precision 1% stops on it (the largest of seeds
+# 1-10: its mismatches are rare and its coverage depends on how many a replication
+# holds); elsewhere as many as the machine time allowed.
 FOUR_POINTS = {
-    "table1": ({}, 170),
+    "table1": ({}, 1025),
     "dual-scan": ({"mission.mode": "dual-scan"}, 50),
     "jitter-0.1Hz": ({"vibration.bandwidth_Hz": 0.1}, 50),
     "eps2": ({"detector.snr_window_s": 3.0}, 50),
 }
 # points whose measured coverage (these seeds and trials) is inside 93-97 % for both
-# energy and time, so the upper bound is asserted there; elsewhere the interval
-# over-covers (Table 1 98.5-98.8 % at n = 170, dual-scan 100 % at n = 50: a replication
-# holds 1.1 and 0.2 mismatches on average), which docs/estimators.md reports
-UPPER_BOUND_HOLDS = {"eps2", "jitter-0.1Hz"}
+# energy and time, so the upper bound is asserted there; dual-scan over-covers (100 %
+# at n = 50: a replication holds 0.19 mismatches on average), which docs/estimators.md
+# reports
+UPPER_BOUND_HOLDS = {"table1", "eps2", "jitter-0.1Hz"}
 
 
 @pytest.mark.slow
@@ -489,7 +490,8 @@ UPPER_BOUND_HOLDS = {"eps2", "jitter-0.1Hz"}
 def test_coverage_at_the_four_points(point: str) -> None:
     """Coverage of the reported interval, 400 replications (seed 17): >= 93 % everywhere
     (1.8 binomial SE below 95 %), <= 97 % where the measurement supports it. Runs
-    68,000 Table-1 trials and 20,000 at each other point (~60 core-minutes; all cores)."""
+    410,000 Table-1 trials and 20,000 at each other point (~140 core-minutes; all
+    cores)."""
     overrides, n = FOUR_POINTS[point]
     cov = coverage(load_scenario(MEDIUM, overrides), 17, 400, n, workers=None)
     print(point, n, cov)
