@@ -437,13 +437,23 @@ def test_low_frequency_jitter_configures_with_the_multirate_generator() -> None:
     assert simulate_trial(cfg, 0).acquired
 
 
+def _windowed_equals_full(sc: Scenario, trials: int) -> pd.DataFrame:
+    """The per-trial outcomes of ``trials`` trials (seed 7), asserted the same windowed
+    and in full."""
+    from acqsim.runner.run import run
+
+    cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
+    a = run(sc, trials=trials, seed=7, sampling="windowed").trials[cols]
+    b = run(sc, trials=trials, seed=7, sampling="full").trials[cols]
+    assert a.equals(b), (a, b)
+    return a
+
+
 def test_fast_fine_scan_windowed_equals_full_regression() -> None:
     """Found by the engine fuzzing: at 4 urad a sample on an 8 urad pitch the 50-sample
     spiral nodes put the beam tens of urad off the spiral; both samplings then evaluated
     wrong positions and windowed (exact passes) disagreed with full. Nodes now follow the
     scan (scan.spiral.node_samples): windowed = full, trial by trial."""
-    from acqsim.runner.run import run
-
     sc = load_scenario(
         MEDIUM,
         {
@@ -463,11 +473,8 @@ def test_fast_fine_scan_windowed_equals_full_regression() -> None:
             "scan.speed_urad_per_s": 8000.0,
         },
     )
-    cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
     # trial 1 met the wrong positions; trials 2 and 3 the hopeless stop (no pass within R)
-    a = run(sc, trials=4, seed=7, sampling="windowed").trials[cols]
-    b = run(sc, trials=4, seed=7, sampling="full").trials[cols]
-    assert a.equals(b), (a, b)
+    a = _windowed_equals_full(sc, 4)
     assert a["time_s"].iloc[1] == 0.003 and (a["winner"].iloc[2:] == 0).all()
 
 
@@ -477,8 +484,6 @@ def test_acquisition_time_is_the_crossings_own_regression() -> None:
     windowed and full sampling ended a trial one ulp apart (0x1.e9e1b089a0275p-6 and
     ...274p-6 s, and the energy with it). It is now the crossing's own time, t0 + n / f_s:
     windowed = full bit for bit."""
-    from acqsim.runner.run import run
-
     sc = load_scenario(
         MEDIUM,
         {
@@ -500,9 +505,6 @@ def test_acquisition_time_is_the_crossings_own_regression() -> None:
             "reset.energy_J": 0.0,
         },
     )
-    cols = ["trial", "energy_J", "time_s", "fields", "resets", "winner"]
-    a = run(sc, trials=2, seed=7, sampling="windowed").trials[cols]
-    b = run(sc, trials=2, seed=7, sampling="full").trials[cols]
-    assert a.equals(b), (a, b)
+    a = _windowed_equals_full(sc, 2)
     t = float(a["time_s"].iloc[1])  # acquired in its first field (t0 = 0) at sample 299
     assert a["fields"].iloc[1] == 1 and t == round(t * 1e4) / 1e4

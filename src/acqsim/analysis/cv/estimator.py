@@ -31,7 +31,6 @@ __all__ = [
     "cv_fields",
     "jeffreys_interval",
     "mismatch_law",
-    "model_correction",
     "paired_difference",
     "robust_cv_estimate",
 ]
@@ -385,7 +384,7 @@ def mismatch_law(
 ) -> MismatchLaw:
     """The :class:`MismatchLaw` of a run's trials (``fields``: simulated fields a trial,
     aligned with ``companions``) for ``energy_J`` or ``time_s`` (``continued``: of
-    values corrected by :func:`model_correction`)."""
+    values corrected by :func:`continued_law`)."""
     f = np.asarray(fields, dtype=float)
     shift = f - 1.0 - np.asarray(companions.failed, dtype=float)
     x = model.scan_rate(quantity) * np.asarray(companions.scan_time_s, dtype=float)
@@ -416,7 +415,9 @@ def continued_law(
     if more.any():  # fields beyond the continuation: s - 1 - J'
         beyond = shift[more] - 1.0 - np.asarray(cont.failed, dtype=float)[more]
         law = replace(law, further_sq=float(np.mean(beyond * beyond)))
-    return law, model_correction(model, quantity, fields, companions, cont)
+    cycle, rate = model.field_cycle(quantity), model.scan_rate(quantity)
+    fix = continuation_correction(shift, cont.failed, cont.scan_time_s, cycle, rate, model.means)
+    return law, fix
 
 
 def continuations(model: CompanionModel, fields: ArrayLike, companions: Companions) -> Companions:
@@ -444,28 +445,6 @@ def continuations(model: CompanionModel, fields: ArrayLike, companions: Companio
     failed[fewer] = j[fewer] - f[fewer]
     times[fewer] = np.asarray(companions.scan_time_s, dtype=float)[fewer]
     return Companions(companions.trials, failed, times)
-
-
-def model_correction(
-    model: CompanionModel,
-    quantity: str,
-    fields: ArrayLike,
-    companions: Companions,
-    continued: Companions | None = None,
-) -> NDArray[np.float64]:
-    """:func:`continuation_correction` of a run's trials for ``quantity``: the
-    companion's continuations (:func:`continuations`, or ``continued`` if already
-    computed), its field cycle, scan rate and exact means."""
-    comp = continuations(model, fields, companions) if continued is None else continued
-    shift = np.asarray(fields, dtype=float) - 1.0 - np.asarray(companions.failed, dtype=float)
-    return continuation_correction(
-        shift,
-        comp.failed,
-        comp.scan_time_s,
-        model.field_cycle(quantity),
-        model.scan_rate(quantity),
-        model.means,
-    )
 
 
 def continuation_correction(
